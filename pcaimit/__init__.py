@@ -23,6 +23,7 @@ from pcaimit.errors import (
     TooFewDemonstrationsError,
     UnreachableTargetError,
 )
+from pcaimit.reconstruction import MotionBasis
 
 __version__ = "0.1.0"
 
@@ -33,6 +34,7 @@ __all__ = [
     "MarkerGapError",
     "MarkerNotFoundError",
     "MocapFormatError",
+    "MotionBasis",
     "NameNotFoundError",
     "PcaimitError",
     "ShapeError",

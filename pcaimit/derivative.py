@@ -24,6 +24,7 @@ __all__ = [
     "end_velocity",
     "second_derivative",
     "start_velocity",
+    "velocity_at",
 ]
 
 #: Weights (times ``1/dt``) of samples 0, 1, 2 giving the velocity at sample 0.
@@ -49,9 +50,7 @@ def derivative(y: NDArray[np.float64], dt: float, *, axis: int = -2) -> NDArray[
     return np.gradient(y, dt, axis=axis, edge_order=2)
 
 
-def second_derivative(
-    y: NDArray[np.float64], dt: float, *, axis: int = -2
-) -> NDArray[np.float64]:
+def second_derivative(y: NDArray[np.float64], dt: float, *, axis: int = -2) -> NDArray[np.float64]:
     """Second time derivative: :func:`derivative` applied twice (same scheme, same axis)."""
     return derivative(derivative(y, dt, axis=axis), dt, axis=axis)
 
@@ -72,3 +71,23 @@ def start_velocity(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
 def end_velocity(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
     """Velocity at the last sample, equal to ``derivative(y, dt, axis=0)[-1]``."""
     return np.tensordot(END_WEIGHTS, y[-3:], axes=(0, 0)) / dt
+
+
+def velocity_at(y: NDArray[np.float64], index: int, dt: float) -> NDArray[np.float64]:
+    """Velocity at one sample, equal to ``derivative(y, dt, axis=0)[index]`` without
+    computing the others.
+
+    Args:
+        y: samples, time along axis 0, shape ``(n_steps, ...)`` with ``n_steps >= 3``.
+        index: the sample, ``0 <= index < n_steps``.
+        dt: sampling period in [s].
+
+    Returns:
+        shape ``y.shape[1:]``, in [unit of y / s].
+    """
+    n = y.shape[0]
+    if index == 0:
+        return start_velocity(y, dt)
+    if index == n - 1:
+        return end_velocity(y, dt)
+    return (y[index + 1] - y[index - 1]) / (2.0 * dt)

@@ -49,7 +49,7 @@ class TimeNormalised:
     @property
     def t(self) -> NDArray[np.float64]:
         """Time stamps of the grid in [s], shape ``(n_steps,)``."""
-        return np.arange(self.Y.shape[1]) * self.dt
+        return np.arange(self.Y.shape[1], dtype=np.float64) * self.dt
 
 
 def resample(y: ArrayLike, n_steps: int) -> NDArray[np.float64]:
@@ -98,13 +98,14 @@ def normalise_time(
     """
     if len(trajectories) == 0:
         raise TooFewDemonstrationsError("trajectories: need at least one demonstration")
-    arrays = [check_array(y, f"trajectories[{i}]", (None, None)) for i, y in enumerate(trajectories)]
+    arrays = [
+        check_array(y, f"trajectories[{i}]", (None, None)) for i, y in enumerate(trajectories)
+    ]
     n_dims = arrays[0].shape[1]
     for i, arr in enumerate(arrays):
         if arr.shape[1] != n_dims:
             raise ShapeError(
-                f"trajectories[{i}]: has {arr.shape[1]} dimensions, "
-                f"trajectories[0] has {n_dims}"
+                f"trajectories[{i}]: has {arr.shape[1]} dimensions, trajectories[0] has {n_dims}"
             )
         if arr.shape[0] < 2:
             raise ShapeError(f"trajectories[{i}]: need at least 2 frames, got {arr.shape[0]}")

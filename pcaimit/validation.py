@@ -54,8 +54,7 @@ def check_array(
         raise ShapeError(f"{name}: cannot be read as a numeric array ({exc})") from None
     if arr.ndim != len(shape):
         raise ShapeError(
-            f"{name}: expected {len(shape)} dimensions {_describe(shape)}, "
-            f"got shape {arr.shape}"
+            f"{name}: expected {len(shape)} dimensions {_describe(shape)}, got shape {arr.shape}"
         )
     known = sizes if sizes is not None else {}
     for axis, (want, got) in enumerate(zip(shape, arr.shape, strict=True)):
@@ -82,8 +81,7 @@ def check_finite(arr: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
         raise InvalidValueError(
-            f"{name}: {int(bad.sum())} non-finite value(s), first at index {index} "
-            f"({arr[index]!r})"
+            f"{name}: {int(bad.sum())} non-finite value(s), first at index {index} ({arr[index]!r})"
         )
     return arr
 
