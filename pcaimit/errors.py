@@ -15,6 +15,7 @@ __all__ = [
     "MarkerGapError",
     "MarkerNotFoundError",
     "MocapFormatError",
+    "MocapFormatWarning",
     "NameNotFoundError",
     "PcaimitError",
     "ShapeError",
@@ -64,6 +65,10 @@ class NameNotFoundError(PcaimitError, LookupError):
 
 class MocapFormatError(PcaimitError, ValueError):
     """A motion-capture file is empty, truncated, corrupted or of an unknown format."""
+
+
+class MocapFormatWarning(UserWarning):
+    """A motion-capture file is readable but disagrees with its own header (e.g. fewer rows)."""
 
 
 class MarkerNotFoundError(NameNotFoundError):

@@ -1,0 +1,42 @@
+"""Motion-capture input (Section 3.1, step 1): readers, marker map, gap filling, demos.
+
+``read_markers(path)`` reads C3D, TRC and Vicon Nexus CSV files into a :class:`MarkerSet`
+(positions in metres, NaN where occluded). A :class:`MarkerMap` says which labels are the
+shoulder, elbow, wrist, thumb and pinky; :func:`fill_gaps` fills short occlusion gaps and
+refuses long ones. :mod:`pcaimit.mocap.synthetic` generates the bundled (synthetic)
+reaching demonstrations in ``data/demos``.
+"""
+
+from pcaimit.mocap.c3d import read_c3d, write_c3d
+from pcaimit.mocap.gap_filling import Gap, fill_gaps, find_gaps
+from pcaimit.mocap.marker_map import (
+    ARM_POINTS,
+    DEFAULT_MARKER_MAP,
+    PYOMECA_MARKER_MAP,
+    ArmMarkers,
+    MarkerMap,
+)
+from pcaimit.mocap.marker_set import MarkerSet
+from pcaimit.mocap.reader import READERS, read_arm_markers, read_markers
+from pcaimit.mocap.trc import read_trc, write_trc
+from pcaimit.mocap.vicon_csv import read_vicon_csv
+
+__all__ = [
+    "ARM_POINTS",
+    "DEFAULT_MARKER_MAP",
+    "PYOMECA_MARKER_MAP",
+    "READERS",
+    "ArmMarkers",
+    "Gap",
+    "MarkerMap",
+    "MarkerSet",
+    "fill_gaps",
+    "find_gaps",
+    "read_arm_markers",
+    "read_c3d",
+    "read_markers",
+    "read_trc",
+    "read_vicon_csv",
+    "write_c3d",
+    "write_trc",
+]
