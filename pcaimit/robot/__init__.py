@@ -1,0 +1,11 @@
+"""The robot arm: augmented position, geometric IK, inverse dynamics and torque cost.
+
+``Arm.default()`` is the bundled 7-DOF right arm modelled on HRP-2; ``Arm.from_urdf`` loads
+other 7-DOF arms. See :mod:`pcaimit.robot.arm` for the frames and units.
+"""
+
+from pcaimit.robot.arm import Arm, ArmPoints
+from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.torque_cost import TorqueCost
+
+__all__ = ["Arm", "ArmPoints", "TorqueCost", "elbow_elevation"]

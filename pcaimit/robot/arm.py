@@ -1,0 +1,416 @@
+"""The 7-DOF robot arm: augmented position, geometric IK, inverse dynamics, torque cost.
+
+Frames and units: the **arm base frame** has its origin at the shoulder centre (where the
+three shoulder axes intersect) and the axes of the model's world frame, which for the
+bundled HRP-2-like arm are the torso's: x forward, y left, z up. Positions are in [m],
+angles in [rad], torques in [N m], time in [s].
+
+An :class:`Arm` keeps one Pinocchio ``Data`` buffer per thread, so one ``Arm`` may be shared by
+the threads of an executor.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError, UnreachableTargetError
+from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.inverse_dynamics import joint_torques
+from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution
+from pcaimit.robot.kinematics import ChainGeometry
+from pcaimit.robot.rotations import cross
+from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
+from pcaimit.robot.unreachable import unreachable_message
+from pcaimit.robot.urdf_loading import N_ARM_JOINTS, load_arm_model
+from pcaimit.validation import check_array, check_finite, check_positive
+
+__all__ = ["DEFAULT_URDF", "HRP2_JOINTS", "HRP2_REST_POSTURE", "Arm", "ArmPoints"]
+
+#: The bundled HRP-2-like right arm (``<repo>/data/robots/``).
+DEFAULT_URDF = Path(__file__).resolve().parents[2] / "data" / "robots" / "hrp2_right_arm.urdf"
+#: Its joints: shoulder pitch, roll, yaw; elbow pitch; wrist yaw, pitch, roll.
+HRP2_JOINTS = (
+    "r_shoulder_pitch",
+    "r_shoulder_roll",
+    "r_shoulder_yaw",
+    "r_elbow_pitch",
+    "r_wrist_yaw",
+    "r_wrist_pitch",
+    "r_wrist_roll",
+)
+#: Rest posture [rad]: arm hanging beside the body, elbow bent 25 deg forward, wrist at 0.
+HRP2_REST_POSTURE = (0.0, 0.0, 0.0, float(np.deg2rad(-25.0)), 0.0, 0.0, 0.0)
+_POINTS = ("shoulder", "elbow", "wrist", "thumb", "pinky")
+
+
+def _check_last(value: Any, name: str, size: int) -> NDArray[np.float64]:
+    """``value`` as a float64 array of shape ``(..., size)``."""
+    try:
+        arr = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if arr.ndim == 0 or arr.shape[-1] != size:
+        raise ShapeError(f"{name}: expected shape (..., {size}), got {arr.shape}")
+    return check_finite(arr, name)
+
+
+@dataclass(frozen=True)
+class ArmPoints:
+    """Positions of the named points in the arm base frame, each ``(..., 3)`` in [m].
+
+    ``thumb`` and ``pinky`` are ``None`` for an arm loaded without those frames.
+    """
+
+    shoulder: NDArray[np.float64]
+    elbow: NDArray[np.float64]
+    wrist: NDArray[np.float64]
+    thumb: NDArray[np.float64] | None
+    pinky: NDArray[np.float64] | None
+
+
+class Arm:
+    """A 7-DOF arm over Pinocchio (shoulder 3, elbow 1, wrist 3 revolute joints).
+
+    Build it with :meth:`default` or :meth:`from_urdf`.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame_ids: dict[str, int],
+        *,
+        rest_posture: ArrayLike | None = None,
+        name: str = "arm",
+    ) -> None:
+        self._model = model
+        self._local = threading.local()  # one Pinocchio data buffer per thread
+        self._frame_ids = dict(frame_ids)
+        self._name = name
+        self._joint_names = tuple(str(n) for n in list(model.names)[1:])
+        self._lower = np.array(model.lowerPositionLimit, dtype=np.float64)
+        self._upper = np.array(model.upperPositionLimit, dtype=np.float64)
+        if rest_posture is None:
+            rest = np.clip(np.zeros(N_ARM_JOINTS), self._lower, self._upper)
+        else:
+            rest = check_array(rest_posture, "rest_posture", (N_ARM_JOINTS,))
+        outside = (rest < self._lower) | (rest > self._upper)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise InvalidValueError(
+                f"rest_posture: joint {self._joint_names[i]!r} at {rest[i]:.4f} rad is outside "
+                f"[{self._lower[i]:.4f}, {self._upper[i]:.4f}] rad"
+            )
+        self._rest = rest
+        for arr in (self._lower, self._upper, self._rest):
+            arr.setflags(write=False)
+        self._geometry = ChainGeometry.from_model(model, self._frame_ids)
+        self._ik = GeometricIK.build(
+            self._geometry, self._lower, self._upper, rest[4:], self._joint_names
+        )
+
+    def _buffer(self) -> pin.Data:
+        """This thread's Pinocchio data (Pinocchio writes its results into it, so threads
+        sharing one buffer would overwrite each other's torques)."""
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self._model.createData()
+        return data
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def default(cls) -> Arm:
+        """The bundled 7-DOF right arm modelled on HRP-2 (``data/robots/``)."""
+        return cls.from_urdf(
+            DEFAULT_URDF,
+            joints=HRP2_JOINTS,
+            shoulder="shoulder",
+            elbow="elbow",
+            wrist="wrist",
+            thumb="thumb",
+            pinky="pinky",
+            rest_posture=HRP2_REST_POSTURE,
+        )
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        joints: Sequence[str],
+        shoulder: str,
+        elbow: str,
+        wrist: str,
+        thumb: str | None = None,
+        pinky: str | None = None,
+        rest_posture: ArrayLike | None = None,
+    ) -> Arm:
+        """Load a 7-DOF arm from a URDF; every other joint is locked at its neutral value.
+
+        Args:
+            path: URDF file.
+            joints: the 7 revolute arm joints from the shoulder to the wrist.
+            shoulder: frame at the shoulder centre (on all three shoulder axes).
+            elbow: frame on the elbow axis.
+            wrist: frame at the wrist centre.
+            thumb, pinky: optional frames on the hand (retargeting, Eq. A.2).
+            rest_posture: shape ``(7,)`` in [rad], within the limits; default: zeros
+                clipped into the limits.
+
+        Raises:
+            NameNotFoundError: a misspelt joint or frame (lists the valid names).
+            InvalidValueError: unreadable file, wrong joint types, or an arm the geometric
+                IK cannot handle (the message says which condition failed).
+        """
+        frames = {"shoulder": shoulder, "elbow": elbow, "wrist": wrist}
+        if thumb is not None:
+            frames["thumb"] = thumb
+        if pinky is not None:
+            frames["pinky"] = pinky
+        model, frame_ids = load_arm_model(path, joints, frames)
+        return cls(model, frame_ids, rest_posture=rest_posture, name=Path(path).stem)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def model(self) -> pin.Model:
+        """The reduced Pinocchio model (joints 1..7 are the arm joints)."""
+        return self._model
+
+    @property
+    def name(self) -> str:
+        """Name of the arm (the URDF file stem)."""
+        return self._name
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The 7 joint names, shoulder to wrist."""
+        return self._joint_names
+
+    @property
+    def lower(self) -> NDArray[np.float64]:
+        """Lower joint limits, shape ``(7,)`` in [rad] (read-only)."""
+        return self._lower
+
+    @property
+    def upper(self) -> NDArray[np.float64]:
+        """Upper joint limits, shape ``(7,)`` in [rad] (read-only)."""
+        return self._upper
+
+    @property
+    def rest_posture(self) -> NDArray[np.float64]:
+        """The common start posture of all motions, shape ``(7,)`` in [rad] (read-only)."""
+        return self._rest
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """``(R_min, R_max)``: shoulder-wrist distances [m] the elbow's range allows."""
+        return self._ik.reach
+
+    @property
+    def point_names(self) -> tuple[str, ...]:
+        """Names of the points :meth:`position` accepts."""
+        return tuple(p for p in _POINTS if p in self._frame_ids)
+
+    # ------------------------------------------------------------------ kinematics
+    def _check_q(self, q: ArrayLike) -> NDArray[np.float64]:
+        return _check_last(q, "q", N_ARM_JOINTS)
+
+    def _point_id(self, point: str) -> int:
+        if point not in self._frame_ids:
+            raise NameNotFoundError(
+                f"point {point!r} is not defined for arm {self._name!r}; valid points: "
+                + ", ".join(self.point_names)
+            )
+        return self._frame_ids[point]
+
+    def position(self, q: ArrayLike, point: str) -> NDArray[np.float64]:
+        """Forward kinematics of one named point.
+
+        Args:
+            q: joint angles, shape ``(..., 7)`` in [rad].
+            point: one of :attr:`point_names`.
+
+        Returns:
+            shape ``(..., 3)`` in [m], in the arm base frame.
+        """
+        self._point_id(point)
+        q = self._check_q(q)
+        geometry = self._geometry
+        pose = geometry.pose(q, geometry.parents[point] + 1)
+        return geometry.position(pose, point)
+
+    def positions(self, q: ArrayLike) -> ArmPoints:
+        """Forward kinematics of all named points, each ``(..., 3)`` in [m]."""
+        q = self._check_q(q)
+        geometry = self._geometry
+        pose = geometry.pose(q)
+        found = {p: geometry.position(pose, p) for p in self.point_names}
+        return ArmPoints(
+            shoulder=found["shoulder"],
+            elbow=found["elbow"],
+            wrist=found["wrist"],
+            thumb=found.get("thumb"),
+            pinky=found.get("pinky"),
+        )
+
+    def _augmented(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        geometry = self._geometry
+        n_joints = max(geometry.parents[p] for p in ("elbow", "wrist")) + 1
+        pose = geometry.pose(q, max(n_joints, 4))
+        s = geometry.position(pose, "shoulder")
+        e = geometry.position(pose, "elbow")
+        w = geometry.position(pose, "wrist")
+        n = w - s
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        bend = self._ik.bend_sign * cross(geometry.world_axis(pose, 3), n)
+        q_e = elbow_elevation(s, e, w, bend_direction=bend)
+        return np.concatenate([w, q_e[..., None]], axis=-1)
+
+    def augmented(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Augmented position ``p = [x, y, z, q_E]`` (Eq. 2.4) of joint angles.
+
+        Args:
+            q: joint angles, shape ``(..., 7)`` in [rad].
+
+        Returns:
+            shape ``(..., 4)``: wrist centre in [m] in the arm base frame and the elbow
+            elevation angle ``q_E`` in [rad] (:mod:`pcaimit.robot.elbow_elevation`; a
+            straight arm uses the bending direction of the elbow, a vertical
+            shoulder-wrist line the forward axis).
+        """
+        return self._augmented(self._check_q(q))
+
+    def elbow_elevation(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Elbow elevation angle ``q_E`` in [rad] of joint angles ``(..., 7)``."""
+        return self.augmented(q)[..., 3]
+
+    def jacobian(self, q: ArrayLike, point: str) -> NDArray[np.float64]:
+        """Position Jacobian of a named point (Pinocchio, ``LOCAL_WORLD_ALIGNED``).
+
+        Args:
+            q: joint angles, shape ``(..., 7)`` in [rad].
+            point: one of :attr:`point_names`.
+
+        Returns:
+            ``d position / d q``, shape ``(..., 3, 7)`` in [m/rad], base-frame axes.
+        """
+        fid = self._point_id(point)
+        q = self._check_q(q)
+        flat = q.reshape(-1, N_ARM_JOINTS)
+        out = np.empty((flat.shape[0], 3, N_ARM_JOINTS))
+        for i, qi in enumerate(flat):
+            jac = pin.computeFrameJacobian(
+                self._model, self._buffer(), qi, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+            out[i] = jac[:3]
+        return out.reshape(*q.shape[:-1], 3, N_ARM_JOINTS)
+
+    # ------------------------------------------------------------------ inverse kinematics
+    def _solve(
+        self, p: ArrayLike, q_ref: ArrayLike | None, continuous: bool
+    ) -> tuple[NDArray[np.float64], IKSolution]:
+        p = _check_last(p, "p", 4)
+        if q_ref is None:
+            ref = self._rest
+        else:
+            ref = _check_last(q_ref, "q_ref", N_ARM_JOINTS)
+            if ref.shape not in ((N_ARM_JOINTS,), (*p.shape[:-1], N_ARM_JOINTS)):
+                raise ShapeError(
+                    f"q_ref: expected shape (7,) or {(*p.shape[:-1], N_ARM_JOINTS)}, "
+                    f"got {ref.shape}"
+                )
+        steps = 1 if p.ndim == 1 else p.shape[-2]
+        p3 = p.reshape(-1, steps, 4)
+        ref3 = ref if ref.ndim == 1 else ref.reshape(-1, steps, N_ARM_JOINTS)
+        return p, self._ik.solve(p3, ref3, continuous=continuous)
+
+    def ik(
+        self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
+    ) -> NDArray[np.float64]:
+        """Geometric inverse kinematics (Appendix B) of augmented positions.
+
+        Args:
+            p: ``[x, y, z, q_E]``, shape ``(..., 4)`` in [m] and [rad]; with two or more
+                axes the second-to-last is time (``(n_steps, 4)``, ``(n_demos, n_steps, 4)``).
+            q_ref: reference posture in [rad] for the branch choice: ``(7,)`` (the first
+                frame takes the branch nearest to it, later frames the continuous branch)
+                or ``(..., 7)`` like ``p`` (each frame nearest to its own reference);
+                default :attr:`rest_posture`.
+            continuous: follow the branch along the time axis (set ``False`` for a batch
+                of unrelated targets).
+
+        Returns:
+            joint angles, shape ``(..., 7)`` in [rad], within the joint limits; the wrist
+            joints are held at their :attr:`rest_posture` values.
+
+        Raises:
+            UnreachableTargetError: some target is too far, too close or needs a joint
+                beyond its limit; names the first such frame and the reason.
+        """
+        p, sol = self._solve(p, q_ref, continuous)
+        if not sol.ok.all():
+            raise UnreachableTargetError(
+                unreachable_message(p, sol, self._joint_names, self._lower, self._upper, self.reach)
+            )
+        return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
+
+    def reachable(
+        self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
+    ) -> NDArray[np.bool_]:
+        """Which targets :meth:`ik` can reach within the limits, shape ``p.shape[:-1]``."""
+        p, sol = self._solve(p, q_ref, continuous)
+        return sol.ok.reshape(p.shape[:-1])
+
+    # ------------------------------------------------------------------ dynamics
+    def _check_trajectory(self, q: ArrayLike, dt: float) -> tuple[NDArray[np.float64], float]:
+        arr = check_array(q, "Q", (None, N_ARM_JOINTS))
+        if arr.shape[0] < 3:
+            raise ShapeError(f"Q: expected at least 3 samples (n_steps, 7), got {arr.shape}")
+        return arr, check_positive(dt, "dt")
+
+    def torques(self, q: ArrayLike, dt: float) -> NDArray[np.float64]:
+        """Joint torques along a trajectory, Eq. 3.3 (RNEA; velocities by pcaimit.derivative).
+
+        Args:
+            q: joint trajectory ``Q``, shape ``(n_steps, 7)`` in [rad], ``n_steps >= 3``.
+            dt: sampling period in [s].
+
+        Returns:
+            ``tau``, shape ``(n_steps, 7)`` in [N m].
+        """
+        arr, dt = self._check_trajectory(q, dt)
+        return joint_torques(self._model, self._buffer(), arr, dt)
+
+    def torque_cost(self, q: ArrayLike, dt: float) -> float:
+        """``f = 1/2 integral ||tau||^2 dt`` (Eq. 3.4), trapezoidal rule, in [N^2 m^2 s].
+
+        Args:
+            q: joint trajectory ``Q``, shape ``(n_steps, 7)`` in [rad], ``n_steps >= 3``.
+            dt: sampling period in [s].
+        """
+        arr, dt = self._check_trajectory(q, dt)
+        return torque_cost(joint_torques(self._model, self._buffer(), arr, dt), dt)
+
+    def torque_cost_gradient(self, q: ArrayLike, dt: float) -> TorqueCost:
+        """Eq. 3.4 with its exact gradient ``df/dQ`` (``computeRNEADerivatives``).
+
+        Args:
+            q: joint trajectory ``Q``, shape ``(n_steps, 7)`` in [rad], ``n_steps >= 3``.
+            dt: sampling period in [s].
+
+        Returns:
+            :class:`~pcaimit.robot.torque_cost.TorqueCost`: value, gradient
+            ``(n_steps, 7)``, torques ``(n_steps, 7)``.
+        """
+        arr, dt = self._check_trajectory(q, dt)
+        return torque_cost_gradient(self._model, self._buffer(), arr, dt)
+
+    def __repr__(self) -> str:
+        return f"Arm({self._name!r}, joints={list(self._joint_names)!r})"

@@ -1,0 +1,69 @@
+"""Inverse dynamics of a joint trajectory (Eq. 3.3) with Pinocchio's RNEA.
+
+``tau = M(q) qdd + c(q, qd) + g(q)`` (Eq. 3.3) at every sample of ``Q``; the velocities and
+accelerations come from :mod:`pcaimit.derivative` (the package's one derivative helper),
+so they agree with every other velocity in pcaimit. Because that helper is linear,
+``Qd = D Q`` and ``Qdd = D D Q`` with a constant ``(n_steps, n_steps)`` matrix ``D``
+(:func:`derivative_matrix`), which the torque-cost gradient uses.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from pcaimit.derivative import derivative, second_derivative
+
+__all__ = ["derivative_matrix", "joint_torques", "trajectory_derivatives"]
+
+
+@lru_cache(maxsize=32)
+def _unit_derivative_matrix(n_steps: int) -> NDArray[np.float64]:
+    d = derivative(np.eye(n_steps), 1.0, axis=0)
+    d.setflags(write=False)
+    return d
+
+
+def derivative_matrix(n_steps: int, dt: float) -> NDArray[np.float64]:
+    """The matrix ``D`` with ``derivative(Q, dt, axis=0) == D @ Q``.
+
+    Args:
+        n_steps: number of samples, >= 3.
+        dt: sampling period in [s].
+
+    Returns:
+        shape ``(n_steps, n_steps)`` in [1/s] (read-only when ``dt == 1``).
+    """
+    d = _unit_derivative_matrix(n_steps)
+    return d if dt == 1.0 else d / dt
+
+
+def trajectory_derivatives(
+    q: NDArray[np.float64], dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Joint velocities [rad/s] and accelerations [rad/s^2] of ``q`` (n_steps, nv)."""
+    return derivative(q, dt, axis=0), second_derivative(q, dt, axis=0)
+
+
+def joint_torques(
+    model: pin.Model, data: pin.Data, q: NDArray[np.float64], dt: float
+) -> NDArray[np.float64]:
+    """Joint torques along a trajectory, Eq. 3.3, by RNEA at every sample.
+
+    Args:
+        model, data: Pinocchio model of the arm and a data buffer for it.
+        q: joint angles, shape ``(n_steps, nv)`` in [rad], C-contiguous, ``n_steps >= 3``.
+        dt: sampling period in [s].
+
+    Returns:
+        ``tau``, shape ``(n_steps, nv)`` in [N m].
+    """
+    v, a = trajectory_derivatives(q, dt)
+    tau = np.empty_like(q)
+    rnea = pin.rnea
+    for t in range(q.shape[0]):
+        tau[t] = rnea(model, data, q[t], v[t], a[t])
+    return tau

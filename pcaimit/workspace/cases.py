@@ -1,0 +1,59 @@
+"""Workspaces of the two case studies (Chapter 4), stored as data in ``data/workspaces/``.
+
+Each case is a JSON file: ``name``, ``lower``/``upper`` corners [m] in the arm base frame,
+``region_size`` [m], ``furniture`` (named boxes for plots), and a ``description`` of where
+the numbers come from. :func:`load_workspace` accepts a case name or a path.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pcaimit.errors import NameNotFoundError, PcaimitError
+from pcaimit.workspace.regions import Box, Workspace
+
+__all__ = ["CASES_DIR", "case_names", "load_workspace"]
+
+CASES_DIR = Path(__file__).resolve().parents[2] / "data" / "workspaces"
+
+
+def case_names() -> tuple[str, ...]:
+    """Names of the bundled cases, sorted (``("shelf", "table")``)."""
+    return tuple(sorted(p.stem for p in CASES_DIR.glob("*.json")))
+
+
+def load_workspace(case: str | Path) -> Workspace:
+    """Load a workspace from a bundled case name (``"table"``, ``"shelf"``) or a JSON path.
+
+    Raises:
+        NameNotFoundError: unknown case name (lists the bundled ones).
+        PcaimitError: unreadable or malformed file (names the file and the field).
+    """
+    path = Path(case)
+    if path.suffix != ".json":
+        path = CASES_DIR / f"{case}.json"
+        if not path.is_file():
+            raise NameNotFoundError(
+                f"workspace case {str(case)!r} not found; bundled cases: {', '.join(case_names())}"
+            )
+    try:
+        raw = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PcaimitError(f"{path}: cannot read the workspace file ({exc})") from None
+    try:
+        furniture = tuple(
+            Box(name=str(b["name"]), lower=tuple(b["lower"]), upper=tuple(b["upper"]))
+            for b in raw.get("furniture", ())
+        )
+        return Workspace(
+            name=str(raw["name"]),
+            lower=tuple(raw["lower"]),
+            upper=tuple(raw["upper"]),
+            region_size=float(raw.get("region_size", 0.1)),
+            furniture=furniture,
+        )
+    except KeyError as exc:
+        raise PcaimitError(f"{path}: missing field {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise PcaimitError(f"{path}: {exc}") from None

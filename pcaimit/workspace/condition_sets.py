@@ -1,0 +1,125 @@
+"""Condition sets of the evolution (Section 3.2.2): targets at region corners and centres.
+
+A condition set is a target wrist position plus an elbow elevation angle ``q_E``. The
+positions come from :meth:`Workspace.condition_points`; those the arm cannot reach within
+its joint limits for *any* ``q_E`` are dropped before the evolution (the ``*`` points of
+Fig. 3.6/3.7), with the reason recorded. For the others the set of feasible ``q_E`` (on a
+grid) is kept: the evolution picks each condition set's ``q_E`` from its parents
+(METHOD.md: distance-weighted mean of the parents' final ``q_E``) and needs to know
+whether that value is reachable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pcaimit.workspace.regions import Workspace
+
+__all__ = ["ConditionSets", "ReachabilityModel", "find_condition_sets"]
+
+#: Elbow elevation angles tried per position, [rad]; 5 degree steps over the full turn.
+Q_E_GRID: NDArray[np.float64] = np.deg2rad(np.arange(-180.0, 180.0, 5.0))
+Q_E_GRID.setflags(write=False)
+
+
+class ReachabilityModel(Protocol):
+    """What the condition-set search needs of an arm (``pcaimit.robot.Arm`` has it)."""
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Smallest and largest shoulder-wrist distance in [m]."""
+        ...
+
+    def reachable(
+        self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
+    ) -> NDArray[np.bool_]:
+        """Mask of augmented positions ``(..., 4)`` the inverse kinematics can reach."""
+        ...
+
+
+@dataclass(frozen=True)
+class ConditionSets:
+    """Candidate targets of a workspace and their reachability.
+
+    Attributes:
+        xyz: positions, shape ``(n_points, 3)`` in [m] (arm base frame).
+        is_centre: region centre (True) or corner (False), shape ``(n_points,)``.
+        reachable: reachable for some ``q_E``, shape ``(n_points,)``.
+        reasons: why a point was dropped ("" where reachable), length ``n_points``.
+        q_E_grid: the elbow elevation angles tried, shape ``(n_q_E,)`` in [rad].
+        feasible: which ``q_E`` of the grid reach each point, shape ``(n_points, n_q_E)``.
+    """
+
+    xyz: NDArray[np.float64]
+    is_centre: NDArray[np.bool_]
+    reachable: NDArray[np.bool_]
+    reasons: tuple[str, ...]
+    q_E_grid: NDArray[np.float64]
+    feasible: NDArray[np.bool_]
+
+    @property
+    def n_reachable(self) -> int:
+        """Number of condition sets kept for the evolution."""
+        return int(self.reachable.sum())
+
+    def nearest_feasible_q_E(self, index: int, q_E: float) -> float | None:
+        """The grid ``q_E`` closest (on the circle) to ``q_E`` that reaches point ``index``."""
+        ok = self.feasible[index]
+        if not ok.any():
+            return None
+        diff = np.angle(np.exp(1j * (self.q_E_grid - q_E)))
+        diff[~ok] = np.inf
+        return float(self.q_E_grid[int(np.argmin(np.abs(diff)))])
+
+
+def find_condition_sets(
+    workspace: Workspace,
+    arm: ReachabilityModel,
+    *,
+    q_E_grid: NDArray[np.float64] = Q_E_GRID,
+    shoulder: ArrayLike = (0.0, 0.0, 0.0),
+) -> ConditionSets:
+    """Place condition sets at every region corner and centre and test their reachability.
+
+    Args:
+        workspace: the workspace box.
+        arm: the robot arm (only ``reach`` and ``reachable`` are used).
+        q_E_grid: elbow elevation angles to try, [rad].
+        shoulder: shoulder centre in the arm base frame, [m] (the origin for pcaimit arms).
+
+    Returns:
+        :class:`ConditionSets`.
+    """
+    xyz, is_centre = workspace.condition_points()
+    n, g = len(xyz), len(q_E_grid)
+    p = np.empty((n, g, 4))
+    p[:, :, :3] = xyz[:, None, :]
+    p[:, :, 3] = q_E_grid[None, :]
+    feasible = np.asarray(arm.reachable(p.reshape(-1, 4), continuous=False)).reshape(n, g)
+    reachable = np.asarray(feasible.any(axis=1), dtype=bool)
+    r_min, r_max = arm.reach
+    dist = np.linalg.norm(xyz - np.asarray(shoulder, dtype=float), axis=1)
+    reasons = []
+    for i in range(n):
+        if reachable[i]:
+            reasons.append("")
+        elif dist[i] > r_max:
+            reasons.append(f"too far: {dist[i]:.3f} m from the shoulder, reach {r_max:.3f} m")
+        elif dist[i] < r_min:
+            reasons.append(f"too close: {dist[i]:.3f} m from the shoulder, minimum {r_min:.3f} m")
+        else:
+            reasons.append("joint limits: no elbow elevation angle reaches it")
+    for arr in (xyz, is_centre, reachable, feasible):
+        arr.setflags(write=False)
+    return ConditionSets(
+        xyz=xyz,
+        is_centre=is_centre,
+        reachable=reachable,
+        reasons=tuple(reasons),
+        q_E_grid=np.asarray(q_E_grid, dtype=np.float64),
+        feasible=feasible,
+    )
