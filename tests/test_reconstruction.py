@@ -104,8 +104,10 @@ def test_ridge_matches_the_argmin_of_eq_2_8(demos):
     op = basis.operator(lam, "none")
     d = np.random.default_rng(3).normal(size=(basis.n_dims, 4))
     for k in range(basis.n_dims):
-        # min ||d - P w||^2 + lam ||w||^2  <=>  least squares on [P; sqrt(lam) I]
-        A = np.vstack([P[k], np.sqrt(lam) * np.eye(4)])
+        # lam is relative: lam_k = lam * trace(P^T P) / m (ridge_regression docstring)
+        lam_k = lam * np.trace(P[k].T @ P[k]) / 4
+        # min ||d - P w||^2 + lam_k ||w||^2  <=>  least squares on [P; sqrt(lam_k) I]
+        A = np.vstack([P[k], np.sqrt(lam_k) * np.eye(4)])
         w_ref = np.linalg.lstsq(A, np.concatenate([d[k], np.zeros(4)]), rcond=None)[0]
         np.testing.assert_allclose(op.gain[k] @ d[k], w_ref, atol=1e-12)
 
@@ -116,9 +118,10 @@ def test_ridge_tends_to_the_exact_solve_as_lam_goes_to_zero(demos):
     exact = basis.generate(start, goal, lam=0, correction="none")
     errors = [
         np.abs(basis.generate(start, goal, lam=lam, correction="none") - exact).max()
-        for lam in (1e-4, 1e-7, 1e-10)
+        for lam in (1e-8, 1e-10, 1e-12)
     ]
-    assert errors[0] > 100 * errors[1] > 1e4 * errors[2]
+    # linear convergence in lam (the relative lam is scaled by trace(P^T P) / 4 ~ 60 here)
+    assert errors[0] > 50 * errors[1] > 2500 * errors[2]
     assert errors[2] < 1e-6
 
 
@@ -249,18 +252,23 @@ def test_auto_lam_score_matches_an_independent_leave_one_out(rng):
     basis = MotionBasis.fit(Y, dt=DT, n_components=3)
     sel = basis.select_lam()
     assert sel.lam in sel.lams
-    assert 1 <= sel.n_used <= 3
-    i, j = 1, 8  # n_used = 2, the 9th candidate lam
+    assert 0 <= sel.n_used <= 3
+    assert sel.scores.shape == (4, len(sel.lams))
+    i, j = 2, 8  # n_used = 2, the 9th candidate lam
     lam = sel.lams[j]
     spread = np.sqrt(np.mean((Y - Y.mean(0)) ** 2, axis=(0, 1)))
     total = 0.0
     for h in range(6):
         fold = MotionBasis.fit(np.delete(Y, h, 0), dt=DT, n_components=3)
         v = derivative(Y[h], DT)
-        pred = fold.generate(Y[h, 0], Y[h, -1], v[0], v[-1], lam=lam, n_components=i + 1)
+        pred = fold.generate(Y[h, 0], Y[h, -1], v[0], v[-1], lam=lam, n_components=i)
         total += np.mean(np.sqrt(np.mean((pred - Y[h]) ** 2, axis=0)) / spread) / 6
     assert sel.scores[i, j] == pytest.approx(total, rel=1e-9)
-    assert sel.scores.min() == sel.scores[sel.n_used - 1, list(sel.lams).index(sel.lam)]
+    assert sel.scores.min() == sel.scores[sel.n_used, list(sel.lams).index(sel.lam)]
+    assert sel.at_edge == (sel.n_used > 0 and sel.lam in (sel.lams[0], sel.lams[-1]))
+    # rest-to-rest scoring is a different selection problem with its own scores
+    rest = basis.select_lam(zero_velocity=True)
+    assert not np.array_equal(rest.scores, sel.scores)
     y = basis.generate(Y[0, 0], Y[0, -1], lam="auto")
     np.testing.assert_allclose(
         y, basis.generate(Y[0, 0], Y[0, -1], lam=sel.lam, n_components=sel.n_used)

@@ -4,9 +4,13 @@ The thesis leaves ``lam`` of Eq. 2.10 to the user. pcaimit also offers to choose
 the demonstrations themselves (METHOD.md): for every candidate ``(lam, n_used)``, each
 demonstration in turn is held out, a basis is fitted on the others, and the held-out one is
 reconstructed from its own boundary conditions (positions and velocities, Eq. 2.5). The
-score is the RMSE over time of each dimension divided by that dimension's RMS spread about
-the mean (so metres and radians weigh alike), averaged over dimensions and folds. The
-smallest score wins; ties go to the larger ``lam`` (the more conservative solve).
+boundary conditions of the held-out demonstration are its own positions and, by default,
+its own velocities (``zero_velocity=True`` scores rest-to-rest reconstructions instead,
+for callers who will ask for those). The score is the RMSE over time of each dimension
+divided by that dimension's RMS spread about the mean (so metres and radians weigh alike),
+averaged over dimensions and folds. Candidates include ``n_used = 0``, the mean with the
+curve fitting alone. The smallest score wins; ties go to the larger ``lam`` (the more
+conservative solve). A winner on the edge of the ``lam`` grid is flagged (``at_edge``).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from pcaimit.reconstruction.pca_basis import pca_per_dimension
 __all__ = ["DEFAULT_LAMS", "LamSelection", "select_lam"]
 
 #: Candidate ridge parameters (dimensionless, see ``boundary_conditions``).
-DEFAULT_LAMS: tuple[float, ...] = tuple(float(x) for x in np.logspace(-6, 2, 17))
+DEFAULT_LAMS: tuple[float, ...] = tuple(float(x) for x in np.logspace(-6, 4, 21))
 
 
 @dataclass(frozen=True)
@@ -32,17 +36,21 @@ class LamSelection:
     """Outcome of :func:`select_lam`.
 
     Attributes:
-        lam: the chosen ridge parameter.
-        n_used: the chosen number of components (``1 .. n_components``).
+        lam: the chosen (relative) ridge parameter.
+        n_used: the chosen number of components (``0 .. n_components``; 0 is the mean with
+            the curve fitting alone).
         lams: the candidates, shape ``(n_lams,)``.
-        scores: normalised leave-one-out RMSE, shape ``(n_components, n_lams)``; row
-            ``i`` is ``n_used = i + 1``.
+        scores: normalised leave-one-out RMSE, shape ``(n_components + 1, n_lams)``; row
+            ``i`` is ``n_used = i``.
+        at_edge: the winner uses the smallest or largest candidate ``lam`` (with
+            ``n_used > 0``): the best value may lie outside the grid.
     """
 
     lam: float
     n_used: int
     lams: NDArray[np.float64]
     scores: NDArray[np.float64]
+    at_edge: bool
 
 
 def select_lam(
@@ -51,6 +59,7 @@ def select_lam(
     *,
     correction: str = "linear",
     lams: tuple[float, ...] = DEFAULT_LAMS,
+    zero_velocity: bool = False,
 ) -> LamSelection:
     """Leave-one-out choice of ``lam`` and the number of components.
 
@@ -60,6 +69,8 @@ def select_lam(
         n_components: the largest number of components to consider.
         correction: the correction the generated motions use (scores depend on it).
         lams: candidate ``lam`` values, all > 0.
+        zero_velocity: score rest-to-rest reconstructions (velocity conditions zero)
+            instead of the held-out demonstrations' own velocities.
 
     Returns:
         :class:`LamSelection`.
@@ -71,20 +82,22 @@ def select_lam(
         )
     L = boundary_functional(n_steps)
     spread = np.sqrt(np.mean((Y - Y.mean(axis=0)) ** 2, axis=(0, 1)))  # (n_dims,)
-    scores = np.zeros((n_components, len(lams)))
+    scores = np.zeros((n_components + 1, len(lams)))
     for j in range(n_demos):
         train = np.delete(Y, j, axis=0)
         fit = pca_per_dimension(train, n_components)
         held = Y[j]
         b = np.einsum("bt,tk->kb", L, held)  # (n_dims, 4)
-        for i in range(n_components):
+        if zero_velocity:
+            b[:, 2:] = 0.0
+        for i in range(n_components + 1):
             for li, lam in enumerate(lams):
                 op = build_operator(
                     fit.mean,
                     fit.components,
                     lam=lam,
                     correction=correction,
-                    n_used=i + 1,
+                    n_used=i,
                     duration=float(n_steps - 1),
                 )
                 pred = fit.mean + np.einsum("ktj,kj->tk", op.A, b - op.b_mean)
@@ -96,6 +109,11 @@ def select_lam(
     cand = np.argwhere(scores <= best * (1 + 1e-12))
     order = sorted(cand.tolist(), key=lambda ij: (-lam_arr[ij[1]], ij[0]))
     i_best, l_best = order[0]
+    at_edge = i_best > 0 and l_best in (0, len(lams) - 1)
     return LamSelection(
-        lam=float(lam_arr[l_best]), n_used=int(i_best + 1), lams=lam_arr, scores=scores
+        lam=float(lam_arr[l_best]),
+        n_used=int(i_best),
+        lams=lam_arr,
+        scores=scores,
+        at_edge=bool(at_edge),
     )

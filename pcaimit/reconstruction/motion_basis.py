@@ -96,7 +96,7 @@ class MotionBasis:
         self._by_arguments: dict[tuple[Any, ...], GenerationOperator] = {}
         self._segments_by_arguments: dict[tuple[Any, ...], SegmentGains] = {}
         self._segments: dict[tuple[float, str, int], SegmentGains] = {}
-        self._auto: dict[str, LamSelection] = {}
+        self._auto: dict[tuple[str, bool], LamSelection] = {}
         self._mean_flat = self.mean.reshape(-1)
         self._zero = np.zeros(self.n_dims)
         self._zero.setflags(write=False)
@@ -175,21 +175,31 @@ class MotionBasis:
         )
 
     # ------------------------------------------------------------------ solver set-up
-    def select_lam(self, correction: str = "linear") -> LamSelection:
+    def select_lam(
+        self, correction: str = "linear", *, zero_velocity: bool = False
+    ) -> LamSelection:
         """Leave-one-out choice of ``lam`` and the number of components (cached).
 
-        See :mod:`pcaimit.reconstruction.lambda_selection`.
+        ``generate(..., lam="auto")`` uses ``select_lam(correction)``, which scores the
+        held-out demonstrations with their own velocities; pass ``zero_velocity=True``
+        and use the result's ``lam`` and ``n_used`` explicitly to tune for rest-to-rest
+        motions. The first call costs a few tens of ms (one PCA per fold); see
+        :mod:`pcaimit.reconstruction.lambda_selection`.
         """
-        if correction not in self._auto:
+        key = (correction, zero_velocity)
+        if key not in self._auto:
             if self.training is None:
                 raise TooFewDemonstrationsError(
                     "lam='auto' needs the demonstrations the basis was fitted on; this basis "
                     "was built from stored arrays without them"
                 )
-            self._auto[correction] = select_lam(
-                np.asarray(self.training), self.n_components, correction=correction
+            self._auto[key] = select_lam(
+                np.asarray(self.training),
+                self.n_components,
+                correction=correction,
+                zero_velocity=zero_velocity,
             )
-        return self._auto[correction]
+        return self._auto[key]
 
     def _resolve(
         self, lam: Any, correction: str, solver: str | None, n_components: int | None
@@ -339,7 +349,9 @@ class MotionBasis:
                 of the data ([m], [rad]).
             start_vel, goal_vel: velocities in [unit / s], shape ``(n_dims,)``; ``None``
                 means at rest.
-            lam: ``> 0`` ridge (Eq. 2.10), ``0`` exact (Eq. 2.6), ``"auto"`` leave-one-out.
+            lam: ``> 0`` ridge (Eq. 2.10; relative to the scale of ``P``, see
+                :mod:`~pcaimit.reconstruction.ridge_regression`), ``0`` exact (Eq. 2.6),
+                ``"auto"`` leave-one-out cross-validation.
             correction: ``"linear"`` (Eq. 2.12: positions exact), ``"hermite"``
                 (positions and velocities exact) or ``"none"`` (Eq. 2.11).
             solver: ``"exact"`` forces the exact solve; ``"ridge"`` requires ``lam > 0``.

@@ -6,8 +6,15 @@ velocity; columns: the principal components and the constant offset) and
 
 - exact, Eq. 2.7: ``w = P^-1 d``, ill-conditioned when ``P`` is near singular (the
   over-response of Fig. 2.1);
-- ridge, Eq. 2.10: ``w = (P^T P + lam I)^-1 P^T d``, the minimiser of
-  ``||d - P w||^2 + lam ||w||^2`` (Eq. 2.8).
+- ridge, Eq. 2.10: ``w = (P^T P + lam_k I)^-1 P^T d``, the minimiser of
+  ``||d - P w||^2 + lam_k ||w||^2`` (Eq. 2.8).
+
+The scale of ``P`` depends on how components are normalised and on the velocity rows,
+so an absolute ``lam`` means different things for different bases (on LASA the velocity
+rows reach 50 and ``lam = 1e-2`` was practically the exact solve). pcaimit therefore takes
+``lam`` *relative*: ``lam_k = lam * trace(P_k^T P_k) / m``, the user's ``lam`` times the mean
+eigenvalue of ``P_k^T P_k``. ``lam = 1e-2`` damps directions of ``P`` carrying less than
+about 1 % of its mean energy; ``lam = 1`` halves the weight of an average direction.
 
 Both are linear in ``d``: these functions return the *gain* ``G`` with ``w = G @ d``, which
 depends only on the basis and ``lam`` and is computed once per basis.
@@ -27,19 +34,20 @@ RANK_TOLERANCE = 1e-10
 
 
 def ridge_gain(P: NDArray[np.float64], lam: float) -> NDArray[np.float64]:
-    """Ridge gain ``G = (P^T P + lam I)^-1 P^T`` (Eq. 2.10).
+    """Ridge gain ``G = (P^T P + lam_k I)^-1 P^T`` (Eq. 2.10), ``lam_k`` relative (see above).
 
     Args:
         P: boundary-condition matrices, shape ``(..., 4, m)``.
-        lam: ridge parameter ``lam > 0`` (dimensionless with the scaling of
-            :mod:`pcaimit.reconstruction.boundary_conditions`).
+        lam: relative ridge parameter ``lam > 0`` (dimensionless).
 
     Returns:
         shape ``(..., m, 4)``.
     """
     m = P.shape[-1]
     PT = np.swapaxes(P, -1, -2)
-    return np.asarray(np.linalg.solve(PT @ P + lam * np.eye(m), PT), dtype=np.float64)
+    PTP = PT @ P
+    lam_k = lam * np.trace(PTP, axis1=-2, axis2=-1)[..., None, None] / m
+    return np.asarray(np.linalg.solve(PTP + lam_k * np.eye(m), PT), dtype=np.float64)
 
 
 def exact_gain(P: NDArray[np.float64], *, dims: list[str] | None = None) -> NDArray[np.float64]:
