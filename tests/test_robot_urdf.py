@@ -240,3 +240,15 @@ def test_structure_errors() -> None:
             wrist="wrist",
             rest_posture=[0, 0, 0, 0.5, 0, 0, 0],
         )
+
+
+def test_arm_pickles_for_process_pools():
+    import pickle
+
+    arm = Arm.default()
+    clone = pickle.loads(pickle.dumps(arm))
+    q = np.tile(arm.rest_posture, (5, 1))
+    q[:, 0] = np.linspace(0.0, -0.8, 5)
+    np.testing.assert_array_equal(clone.augmented(q), arm.augmented(q))
+    assert clone.torque_cost(q, 0.02) == arm.torque_cost(q, 0.02)
+    assert clone.joint_names == arm.joint_names and clone.name == arm.name

@@ -116,6 +116,13 @@ class Arm:
             self._geometry, self._lower, self._upper, rest[4:], self._joint_names
         )
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle by the constructor arguments (for process pools and Dask workers)."""
+        return (
+            _rebuild_arm,
+            (self._model, self._frame_ids, np.array(self._rest), self._name),
+        )
+
     def _buffer(self) -> pin.Data:
         """This thread's Pinocchio data (Pinocchio writes its results into it, so threads
         sharing one buffer would overwrite each other's torques)."""
@@ -414,3 +421,10 @@ class Arm:
 
     def __repr__(self) -> str:
         return f"Arm({self._name!r}, joints={list(self._joint_names)!r})"
+
+
+def _rebuild_arm(
+    model: pin.Model, frame_ids: dict[str, int], rest: NDArray[np.float64], name: str
+) -> Arm:
+    """Inverse of :meth:`Arm.__reduce__`."""
+    return Arm(model, frame_ids, rest_posture=rest, name=name)

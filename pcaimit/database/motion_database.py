@@ -1,0 +1,283 @@
+"""The clustered motion database and online generation (Chapters 3.3 and 4).
+
+``MotionDatabase.generate(target)`` finds the target's region, chooses ``q_E`` from the
+cluster, reconstructs ``p(t)`` with the cluster's basis (Eq. 2.10-2.12: ridge solve and
+linear curve fitting, so start and target are met exactly) and converts it to joint angles
+with the arm's inverse kinematics. Frames the arm cannot reach are reported in the result
+(``feasible``, ``unreachable_frames``, NaN rows of ``q``), not hidden.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pcaimit import __version__
+from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
+from pcaimit.database.storage import read_npz, write_npz
+from pcaimit.errors import DatabaseFormatError, InvalidValueError
+from pcaimit.reconstruction import MotionBasis
+from pcaimit.robot.arm import Arm
+from pcaimit.validation import check_array
+from pcaimit.workspace.regions import Box, Workspace
+
+__all__ = ["Motion", "MotionDatabase"]
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A generated reaching motion.
+
+    Attributes:
+        t: time stamps in [s], shape ``(n_steps,)``.
+        p: augmented trajectory ``[x, y, z, q_E]``, shape ``(n_steps, 4)``.
+        q: joint trajectory in [rad], shape ``(n_steps, 7)``; NaN rows where unreachable.
+        torque_cost: Eq. 3.4 in [N^2 m^2 s]; NaN when infeasible or not computed.
+        region: the cluster's region index.
+        outside_workspace: the target was outside and the nearest region was used.
+        feasible: every frame is within the arm's reach and joint limits.
+        unreachable_frames: indices of the frames that are not.
+    """
+
+    t: NDArray[np.float64]
+    p: NDArray[np.float64]
+    q: NDArray[np.float64]
+    torque_cost: float
+    region: int
+    outside_workspace: bool
+    feasible: bool
+    unreachable_frames: tuple[int, ...]
+
+
+class MotionDatabase:
+    """Per-region PCA bases plus what online generation needs.
+
+    Attributes:
+        clusters: one :class:`~pcaimit.database.clusters.Cluster` per populated region.
+        workspace: the workspace whose regions index the clusters.
+        start: common start position ``[x, y, z, q_E]``, shape ``(4,)``.
+        dt: sampling period in [s].
+        arm: the robot for inverse kinematics and torque cost.
+        metadata: free-form provenance (configuration, robot, counts), JSON-serialisable.
+    """
+
+    def __init__(
+        self,
+        clusters: Sequence[Cluster],
+        workspace: Workspace,
+        start: ArrayLike,
+        dt: float,
+        arm: Arm,
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        self.clusters = tuple(clusters)
+        if not self.clusters:
+            raise InvalidValueError("clusters: a database needs at least one cluster")
+        self.workspace = workspace
+        self.start = check_array(start, "start", (4,))
+        self.start.setflags(write=False)
+        self.dt = float(dt)
+        self.arm = arm
+        self.metadata = dict(metadata or {})
+        self._by_region = {c.region: c for c in self.clusters}
+        self._centres = workspace.region_centres
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_primitives(
+        cls,
+        trajectories: NDArray[np.float64],
+        workspace: Workspace,
+        *,
+        start: ArrayLike,
+        dt: float,
+        arm: Arm,
+        metadata: dict[str, Any] | None = None,
+        n_stored: int = 5,
+    ) -> MotionDatabase:
+        """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3)."""
+        clusters = build_clusters(trajectories, workspace, dt, n_stored=n_stored)
+        return cls(clusters, workspace, start, dt, arm, metadata)
+
+    @property
+    def n_steps(self) -> int:
+        """Samples per motion."""
+        return self.clusters[0].basis.n_steps
+
+    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[Cluster, bool]:
+        """The cluster used for a target, and whether it was chosen as the nearest one.
+
+        A target inside the workspace in a region without a cluster uses the populated
+        region with the nearest centre (flagged like an outside target).
+        """
+        region, outside = self.workspace.region_of(xyz, nearest=nearest)
+        cluster = self._by_region.get(region)
+        if cluster is None:
+            regions = np.array(sorted(self._by_region))
+            d = np.linalg.norm(self._centres[regions] - np.asarray(xyz, float), axis=1)
+            cluster, outside = self._by_region[int(regions[int(np.argmin(d))])], True
+        return cluster, outside
+
+    # ---------------------------------------------------------------- online generation
+    def _motion(
+        self, p: NDArray[np.float64], region: int, outside: bool, with_cost: bool
+    ) -> Motion:
+        ok = self.arm.reachable(p, self.arm.rest_posture)
+        if ok.all():
+            q = self.arm.ik(p, self.arm.rest_posture)
+            cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
+        else:
+            q = np.full((p.shape[0], 7), np.nan)
+            good = np.flatnonzero(ok)
+            if good.size:
+                q[good] = self.arm.ik(p[good], self.arm.rest_posture, continuous=False)
+            cost = float("nan")
+        t = np.arange(p.shape[0], dtype=np.float64) * self.dt
+        bad = tuple(int(i) for i in np.flatnonzero(~ok))
+        return Motion(t, p, q, cost, region, outside, not bad, bad)
+
+    def generate(
+        self,
+        target_xyz: ArrayLike,
+        start: ArrayLike | None = None,
+        q_E: float | None = None,
+        lam: float | str = 1e-2,
+        *,
+        nearest: bool = False,
+        with_cost: bool = True,
+    ) -> Motion:
+        """Reaching motion to a target (Chapter 4).
+
+        Args:
+            target_xyz: wrist target in the arm base frame, shape ``(3,)`` in [m].
+            start: start position ``[x, y, z, q_E]``; default the common rest position.
+            q_E: elbow elevation angle at the target in [rad]; default chosen from the
+                cluster (inverse-distance-weighted mean of its primitives' final ``q_E``).
+            lam: ridge parameter of Eq. 2.10 (``"auto"`` needs training data and is not
+                available on a loaded database).
+            nearest: outside the workspace, use the nearest region (flagged) instead of
+                raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
+            with_cost: also compute the torque cost of Eq. 3.4 (about 1 ms).
+
+        Returns:
+            :class:`Motion`.
+        """
+        xyz = check_array(target_xyz, "target_xyz", (3,))
+        cluster, outside = self.cluster_for(xyz, nearest=nearest)
+        q_goal = choose_q_E(cluster.targets, xyz) if q_E is None else float(q_E)
+        p0 = self.start if start is None else check_array(start, "start", (4,))
+        goal = np.append(xyz, q_goal)
+        p = cluster.basis.generate(p0, goal, lam=lam, correction="linear")
+        return self._motion(p, cluster.region, outside, with_cost)
+
+    def replan(
+        self,
+        motion: Motion,
+        t_c: float,
+        new_target_xyz: ArrayLike,
+        q_E: float | None = None,
+        lam: float | str = 1e-2,
+        *,
+        nearest: bool = False,
+        with_cost: bool = True,
+    ) -> Motion:
+        """Continue ``motion`` from ``t_c`` to a new target (Eq. 2.13) with the new
+        target's cluster; position and velocity stay continuous at ``t_c``."""
+        xyz = check_array(new_target_xyz, "new_target_xyz", (3,))
+        cluster, outside = self.cluster_for(xyz, nearest=nearest)
+        q_goal = choose_q_E(cluster.targets, xyz) if q_E is None else float(q_E)
+        p = cluster.basis.replan(motion.p, t_c, np.append(xyz, q_goal), lam=lam)
+        return self._motion(p, cluster.region, outside, with_cost)
+
+    # ---------------------------------------------------------------- storage
+    def save(self, path: str | Path) -> Path:
+        """Write ``path`` (``.npz``) and its manifest ``path.with_suffix('.json')`` atomically."""
+        path = Path(path)
+        arrays: dict[str, NDArray[Any]] = {"start": np.asarray(self.start)}
+        clusters = []
+        for c in self.clusters:
+            key = f"region{c.region:03d}"
+            arrays[f"{key}/mean"] = np.asarray(c.basis.mean)
+            arrays[f"{key}/components"] = np.asarray(c.basis.components)
+            arrays[f"{key}/explained_variance_ratio"] = np.asarray(c.basis.explained_variance_ratio)
+            arrays[f"{key}/targets"] = np.asarray(c.targets)
+            clusters.append({"region": c.region, "key": key, "n_members": len(c.targets)})
+        ws = self.workspace
+        manifest = {
+            "format": "pcaimit.MotionDatabase",
+            "pcaimit_version": __version__,
+            "dt": self.dt,
+            "n_steps": self.n_steps,
+            "robot": {"name": self.arm.name, "joints": list(self.arm.joint_names)},
+            "workspace": {
+                "name": ws.name,
+                "lower": list(ws.lower),
+                "upper": list(ws.upper),
+                "region_size": ws.region_size,
+                "furniture": [
+                    {"name": b.name, "lower": list(b.lower), "upper": list(b.upper)}
+                    for b in ws.furniture
+                ],
+            },
+            "clusters": clusters,
+            "metadata": self.metadata,
+        }
+        write_npz(path, arrays, manifest)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, arm: Arm | None = None) -> MotionDatabase:
+        """Read a database written by :meth:`save`.
+
+        Args:
+            path: the ``.npz`` file.
+            arm: the robot; default :meth:`Arm.default` (its joints must match the file's).
+
+        Raises:
+            DatabaseFormatError: truncated, tampered, newer-schema or inconsistent file.
+        """
+        path = Path(path)
+        arrays, manifest = read_npz(path)
+        robot = arm if arm is not None else Arm.default()
+        try:
+            joints = list(manifest["robot"]["joints"])
+            if joints != list(robot.joint_names):
+                raise DatabaseFormatError(
+                    f"{path}: written for joints {joints}, the arm has {list(robot.joint_names)}"
+                )
+            w = manifest["workspace"]
+            workspace = Workspace(
+                name=str(w["name"]),
+                lower=tuple(w["lower"]),
+                upper=tuple(w["upper"]),
+                region_size=float(w["region_size"]),
+                furniture=tuple(
+                    Box(str(b["name"]), tuple(b["lower"]), tuple(b["upper"]))
+                    for b in w["furniture"]
+                ),
+            )
+            dt = float(manifest["dt"])
+            clusters = []
+            for c in manifest["clusters"]:
+                key = c["key"]
+                basis = MotionBasis(
+                    arrays[f"{key}/mean"],
+                    arrays[f"{key}/components"],
+                    arrays[f"{key}/explained_variance_ratio"],
+                    dt,
+                )
+                targets = np.array(arrays[f"{key}/targets"])
+                targets.setflags(write=False)
+                clusters.append(Cluster(region=int(c["region"]), basis=basis, targets=targets))
+            return cls(clusters, workspace, arrays["start"], dt, robot, manifest.get("metadata"))
+        except DatabaseFormatError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DatabaseFormatError(
+                f"{path}: inconsistent manifest or arrays ({exc!r})"
+            ) from None

@@ -1,0 +1,38 @@
+"""The evolutionary process of the movement-primitive database (thesis Chapter 3).
+
+| module | thesis |
+|---|---|
+| ``config`` | the settings of Sections 3.2-3.4 |
+| ``population`` | primitives, condition-set slots, survivor bookkeeping (3.2.1-3.2.4) |
+| ``offspring`` | optimisation-based generation of one offspring, Eq. 3.2-3.6 |
+| ``generation`` | one generation (3.3) and the termination rule (3.2.5) |
+"""
+
+from pcaimit.evolution.config import EvolutionConfig
+from pcaimit.evolution.generation import (
+    EvolutionResult,
+    GenerationReport,
+    evolve,
+    evolve_generation,
+    offspring_tasks,
+    select_survivors,
+    termination_reason,
+)
+from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_offspring
+from pcaimit.evolution.population import Population, Primitive
+
+__all__ = [
+    "EvolutionConfig",
+    "EvolutionResult",
+    "GenerationReport",
+    "OffspringResult",
+    "OffspringTask",
+    "Population",
+    "Primitive",
+    "evolve",
+    "evolve_generation",
+    "make_offspring",
+    "offspring_tasks",
+    "select_survivors",
+    "termination_reason",
+]

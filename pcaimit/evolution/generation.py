@@ -1,0 +1,315 @@
+"""One generation of the evolution (Section 3.3) and the loop with its termination rule (3.2.5).
+
+A generation computes an offspring for every reachable condition set that has at least
+``min_parents`` primitives within ``radius``, all from the population as it stood at the
+start of the generation: the offspring are independent, so any ``map`` (a thread or
+process pool's, Prefect's, Dask's) may compute them, and the result does not depend on the
+executor or the order. Survivor selection then fills empty slots and overwrites a slot only
+with a cheaper offspring; demonstrations are never replaced.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pcaimit.errors import InvalidValueError
+from pcaimit.evolution.config import EvolutionConfig
+from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_offspring
+from pcaimit.evolution.population import Population, Primitive
+from pcaimit.robot.arm import Arm
+from pcaimit.workspace.condition_sets import ConditionSets
+
+__all__ = [
+    "EvolutionResult",
+    "GenerationReport",
+    "MapFunction",
+    "condition_set_q_E",
+    "evolve",
+    "evolve_generation",
+    "offspring_average_rose",
+    "offspring_tasks",
+    "select_survivors",
+    "termination_reason",
+]
+
+MapFunction = Callable[
+    [Callable[[OffspringTask], OffspringResult], Iterable[OffspringTask]], Iterable[OffspringResult]
+]
+
+
+@dataclass(frozen=True)
+class GenerationReport:
+    """What one generation did.
+
+    Attributes:
+        generation: its number (1 for the first).
+        tried: condition sets that had enough parents.
+        accepted: offspring that filled an empty slot or beat the incumbent.
+        rejected: ``{condition set: reason}`` for offspring that were not kept
+            (infeasible, or not cheaper than the incumbent).
+        waiting: condition sets with fewer than ``min_parents`` parents.
+        offspring_costs: ``{condition set: cost}`` of every feasible offspring of this
+            generation (kept or not), [N^2 m^2 s].
+        torque_avg: average torque cost of the database after the generation, [N^2 m^2 s].
+        coverage: fraction of the reachable condition sets holding a primitive.
+        n_primitives: demonstrations plus filled slots.
+    """
+
+    generation: int
+    tried: int
+    accepted: int
+    rejected: dict[int, str]
+    waiting: int
+    offspring_costs: dict[int, float]
+    torque_avg: float
+    coverage: float
+    n_primitives: int
+
+
+@dataclass(frozen=True)
+class EvolutionResult:
+    """The evolved population, one report per generation and why the loop stopped."""
+
+    population: Population
+    reports: tuple[GenerationReport, ...]
+    stop_reason: str
+    history: tuple[Population, ...] = field(default=(), repr=False)
+
+
+def condition_set_q_E(parent_targets: NDArray[np.float64], xyz: NDArray[np.float64]) -> float:
+    """Distance-weighted circular mean of the parents' final ``q_E`` (METHOD.md default).
+
+    Args:
+        parent_targets: final augmented positions of the parents, shape ``(n, 4)``.
+        xyz: the condition set's position, shape ``(3,)`` in [m].
+
+    Returns:
+        ``q_E`` in [rad]; a parent at the condition set itself decides alone.
+    """
+    d = np.linalg.norm(parent_targets[:, :3] - xyz, axis=1)
+    if np.any(d < 1e-9):
+        return float(parent_targets[int(np.argmin(d)), 3])
+    w = 1.0 / d
+    angles = parent_targets[:, 3]
+    return float(np.arctan2(w @ np.sin(angles), w @ np.cos(angles)))
+
+
+def offspring_tasks(
+    population: Population,
+    condition_sets: ConditionSets,
+    config: EvolutionConfig,
+    arm: Arm,
+    start: NDArray[np.float64],
+) -> tuple[list[OffspringTask], int]:
+    """The independent offspring tasks of the next generation, and how many sets wait.
+
+    Condition sets are the reachable ones of ``condition_sets`` in order; slot ``j`` of the
+    population belongs to the ``j``-th reachable set.
+    """
+    prims = population.primitives
+    P = np.stack([p.p for p in prims])
+    targets = P[:, -1, :]
+    kept = np.flatnonzero(condition_sets.reachable)
+    tasks: list[OffspringTask] = []
+    waiting = 0
+    generation = population.generation + 1
+    for j, i in enumerate(kept):
+        xyz = condition_sets.xyz[i]
+        near = np.linalg.norm(targets[:, :3] - xyz, axis=1) <= config.radius + 1e-12
+        if int(near.sum()) < config.min_parents:
+            waiting += 1
+            continue
+        q_E = condition_set_q_E(targets[near], xyz)
+        if not bool(arm.reachable(np.append(xyz, q_E))):
+            snapped = condition_sets.nearest_feasible_q_E(int(i), q_E)
+            if snapped is None:  # pragma: no cover - reachable sets have a feasible q_E
+                continue
+            q_E = snapped
+        tasks.append(
+            OffspringTask(
+                index=j,
+                target=np.append(xyz, q_E),
+                start=np.asarray(start, dtype=np.float64),
+                parents=P[near],
+                generation=generation,
+            )
+        )
+    return tasks, waiting
+
+
+def select_survivors(
+    population: Population,
+    tasks: Sequence[OffspringTask],
+    results: Iterable[OffspringResult],
+    *,
+    waiting: int = 0,
+) -> tuple[Population, GenerationReport]:
+    """Survivor selection (Section 3.2.4) and the generation's report.
+
+    An offspring fills an empty slot or replaces an incumbent only if it is cheaper;
+    demonstrations are never touched. Results are matched to tasks by condition-set index,
+    so their order does not matter.
+
+    Args:
+        population: the database at the start of the generation.
+        tasks: the generation's tasks (:func:`offspring_tasks`).
+        results: one :class:`OffspringResult` per task, in any order.
+        waiting: condition sets that had too few parents (for the report).
+    """
+    by_index: dict[int, OffspringResult] = {r.index: r for r in results}
+    missing = [t.index for t in tasks if t.index not in by_index]
+    if missing:
+        raise InvalidValueError(f"results: no offspring result for condition sets {missing}")
+    slots = list(population.slots)
+    accepted = 0
+    rejected: dict[int, str] = {}
+    costs: dict[int, float] = {}
+    for task in tasks:
+        res = by_index[task.index]
+        incumbent = slots[task.index]
+        if res.primitive is None:
+            rejected[task.index] = res.reason
+            continue
+        costs[task.index] = res.primitive.cost
+        if incumbent is not None and not res.primitive.cost < incumbent.cost:
+            rejected[task.index] = (
+                f"not cheaper: {res.primitive.cost:.6g} >= incumbent {incumbent.cost:.6g}"
+            )
+        else:
+            slots[task.index] = res.primitive
+            accepted += 1
+    new = population.with_slots(tuple(slots), population.generation + 1)
+    report = GenerationReport(
+        generation=new.generation,
+        tried=len(tasks),
+        accepted=accepted,
+        rejected=rejected,
+        waiting=waiting,
+        offspring_costs=costs,
+        torque_avg=new.average_cost,
+        coverage=new.coverage,
+        n_primitives=len(new.primitives),
+    )
+    return new, report
+
+
+def evolve_generation(
+    population: Population,
+    condition_sets: ConditionSets,
+    config: EvolutionConfig,
+    arm: Arm,
+    *,
+    start: NDArray[np.float64],
+    dt: float,
+    map_fn: MapFunction | None = None,
+) -> tuple[Population, GenerationReport]:
+    """One generation: ``(database, config, arm) -> (database, GenerationReport)``.
+
+    :func:`offspring_tasks`, then ``map_fn(make_offspring, tasks)``, then
+    :func:`select_survivors`.
+
+    Args:
+        population: the database at the start of the generation.
+        condition_sets: all condition sets of the workspace (reachable ones have slots).
+        config: evolution settings.
+        arm: the robot.
+        start: the common start position ``[x, y, z, q_E]``, shape ``(4,)``.
+        dt: sampling period of the primitives in [s].
+        map_fn: a ``map``-like callable (``executor.map``); default the builtin ``map``.
+            Results are matched to tasks by index, so the order does not matter.
+    """
+    tasks, waiting = offspring_tasks(population, condition_sets, config, arm, start)
+    work = partial(make_offspring, config=config, arm=arm, dt=dt)
+    mapper: Any = map if map_fn is None else map_fn
+    return select_survivors(population, tasks, list(mapper(work, tasks)), waiting=waiting)
+
+
+def offspring_average_rose(
+    previous: GenerationReport, current: GenerationReport
+) -> tuple[float, float, int] | None:
+    """The termination test of Section 3.2.5, like for like.
+
+    Compares the mean cost of the offspring of two consecutive generations over the
+    condition sets that produced a feasible offspring in both.
+
+    Returns:
+        ``(previous mean, current mean, number of sets)`` if the current one is worse,
+        else ``None``.
+    """
+    common = sorted(set(previous.offspring_costs) & set(current.offspring_costs))
+    if not common:
+        return None
+    before = float(np.mean([previous.offspring_costs[i] for i in common]))
+    now = float(np.mean([current.offspring_costs[i] for i in common]))
+    return (before, now, len(common)) if now > before else None
+
+
+def termination_reason(reports: Sequence[GenerationReport], config: EvolutionConfig) -> str | None:
+    """Why the evolution stops after the last of ``reports``, or ``None`` to go on.
+
+    The rule of Section 3.2.5 as pcaimit reads it (see :func:`evolve`): a generation that
+    accepted nothing; the offspring average rising like for like
+    (:func:`offspring_average_rose`, if ``config.stop_when_worse``); the generation cap.
+    """
+    if not reports:
+        return None
+    last = reports[-1]
+    if last.accepted == 0:
+        return f"generation {last.generation} changed nothing"
+    rose = offspring_average_rose(reports[-2], last) if len(reports) > 1 else None
+    if config.stop_when_worse and rose is not None:
+        return (
+            f"generation {last.generation}: offspring average on the {rose[2]} condition sets "
+            f"of both generations rose from {rose[0]:.6g} to {rose[1]:.6g}"
+        )
+    if last.generation >= config.max_generations:
+        return f"generation cap ({config.max_generations})"
+    return None
+
+
+def evolve(
+    demonstrations: tuple[Primitive, ...],
+    condition_sets: ConditionSets,
+    config: EvolutionConfig,
+    arm: Arm,
+    *,
+    start: NDArray[np.float64],
+    dt: float,
+    map_fn: MapFunction | None = None,
+    on_generation: Callable[[Population, GenerationReport], None] | None = None,
+) -> EvolutionResult:
+    """Run generations until the termination rule of Section 3.2.5 stops them.
+
+    Section 3.2.5: "if the average of the current generation is worse than that of the
+    previous generation ... the evolutionary learning process is terminated". The average
+    of the whole database is not a usable test (filling a new, farther condition set
+    raises it even when every offspring improves), so pcaimit compares the offspring of
+    two consecutive generations over the condition sets both produced
+    (:func:`offspring_average_rose`); the generation that fails the test is kept (its
+    accepted offspring are improvements) and the loop stops. It also stops when a
+    generation changes nothing, and after ``config.max_generations``.
+    """
+    population = Population(demonstrations, (None,) * condition_sets.n_reachable, 0)
+    reports: list[GenerationReport] = []
+    history = [population]
+    while True:
+        new, report = evolve_generation(
+            population, condition_sets, config, arm, start=start, dt=dt, map_fn=map_fn
+        )
+        if report.accepted > 0:  # a generation that changed nothing is not kept
+            population = new
+            history.append(population)
+            if on_generation is not None:
+                on_generation(population, report)
+        reports.append(report)
+        stop = termination_reason(reports, config)
+        if stop is not None:
+            break
+    kept = tuple(r for r in reports if r.accepted > 0)
+    return EvolutionResult(population, kept, stop, tuple(history))

@@ -1,0 +1,255 @@
+"""Optimisation-based generation of one offspring (Section 3.4, Eq. 3.2-3.6).
+
+For a condition set (target ``[x, y, z, q_E]``) and its parents, per dimension ``k``::
+
+    p_k(gamma) = H[ mean_k + sum_{i=1..4} gamma_k,i pc_k,i + gamma_k,5 ]          (Eq. 3.2)
+
+where ``mean_k``, ``pc_k,i`` come from the PCA of the parents and ``H`` is the Hermite curve
+fitting of :mod:`pcaimit.reconstruction.curve_fitting`, which makes the four boundary
+conditions (start at the common rest position, end at the target, at rest at both ends)
+hold *exactly* for every ``gamma``. The coefficients minimise the torque cost
+
+    f(gamma) = 1/2 integral ||tau(q, q', q'')||^2 dt,   q(t) = IK(p(t))       (Eq. 3.4, 3.5)
+
+within ``gamma_0 - sigma <= gamma <= gamma_0 + sigma`` (Eq. 3.6), ``gamma_0`` the ridge
+solution (Eq. 2.10). L-BFGS-B uses the exact gradient: ``df/dQ`` from Pinocchio's RNEA
+derivatives, ``dQ/dp`` from the inverse augmented Jacobian, ``dp/dgamma`` constant.
+
+Decision (METHOD.md, "where you find a better answer"): the thesis counts 5 unknowns
+against 4 boundary conditions, i.e. one free coefficient per dimension. With 3 parents
+the PCA has only 2 non-zero components and the 4 conditions cannot be met by Eq. 3.2
+alone, so pcaimit meets them with the curve fitting instead. Then the offset
+``gamma_k,5`` has no effect (the fitting removes constants); it stays at its initial
+value 0 (the thesis's ``gamma_k,5_0``) and the 4 component coefficients per dimension are
+free within Eq. 3.6. Components that are zero (too few parents) get zero-width bounds.
+
+An offspring whose initial or final trajectory leaves the arm's reach or joint limits is
+rejected, with the reason; trial points outside are penalised during the search and never
+returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from pcaimit.errors import PcaimitError, UnreachableTargetError
+from pcaimit.evolution.config import EvolutionConfig
+from pcaimit.evolution.population import Primitive
+from pcaimit.reconstruction.boundary_conditions import boundary_functional
+from pcaimit.reconstruction.curve_fitting import correction_operator
+from pcaimit.reconstruction.operators import boundary_matrix
+from pcaimit.reconstruction.pca_basis import pca_per_dimension
+from pcaimit.reconstruction.ridge_regression import ridge_gain
+from pcaimit.robot.arm import Arm
+from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
+
+__all__ = [
+    "OffspringProblem",
+    "OffspringResult",
+    "OffspringTask",
+    "make_offspring",
+    "offspring_problem",
+]
+
+#: Relative objective returned at trial points the inverse kinematics cannot reach.
+_PENALTY = 1e3
+
+
+@dataclass(frozen=True)
+class OffspringTask:
+    """Everything one offspring needs; independent of every other offspring.
+
+    Attributes:
+        index: the condition set.
+        target: ``[x, y, z, q_E]`` of the condition set, shape ``(4,)``.
+        start: the common start position, shape ``(4,)``.
+        parents: augmented trajectories of the parents, shape ``(n_parents, n_steps, 4)``.
+        generation: the generation being computed.
+    """
+
+    index: int
+    target: NDArray[np.float64]
+    start: NDArray[np.float64]
+    parents: NDArray[np.float64]
+    generation: int
+
+
+@dataclass(frozen=True)
+class OffspringResult:
+    """Outcome of :func:`make_offspring`.
+
+    Attributes:
+        index: the condition set.
+        primitive: the optimised offspring, or ``None`` when rejected.
+        reason: why it was rejected (``""`` when not).
+        initial_cost: torque cost at ``gamma_0`` (NaN if infeasible).
+        n_evaluations: objective evaluations of the optimiser.
+    """
+
+    index: int
+    primitive: Primitive | None
+    reason: str
+    initial_cost: float
+    n_evaluations: int
+
+
+@dataclass
+class _Best:
+    """The cheapest feasible trial point seen by the optimiser."""
+
+    cost: float
+    p: NDArray[np.float64]
+    q: NDArray[np.float64]
+
+
+def _reject(
+    task: OffspringTask, reason: str, initial: float = float("nan"), n: int = 0
+) -> OffspringResult:
+    return OffspringResult(task.index, None, reason, initial, n)
+
+
+@dataclass(frozen=True)
+class OffspringProblem:
+    """The optimisation problem of Eq. 3.5 in normalised coefficients ``z`` in [-1, 1].
+
+    ``gamma = gamma0 + sigma * z`` (Eq. 3.6 becomes ``-1 <= z <= 1``);
+    ``p(z) = p_base + B gamma`` meets the boundary conditions exactly for every ``z``.
+
+    Attributes:
+        gamma0: ridge coefficients (Eq. 2.10), shape ``(n_dims, m)``.
+        sigma: bound half-widths, shape ``(n_dims, m)`` (0 for absent components).
+        B: ``dp/dgamma`` per dimension, shape ``(n_dims, n_steps, m)``.
+        p_base: ``p`` at ``gamma = 0``, shape ``(n_steps, n_dims)``.
+    """
+
+    gamma0: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    B: NDArray[np.float64]
+    p_base: NDArray[np.float64]
+
+    @property
+    def free(self) -> NDArray[np.bool_]:
+        """Mask of the coefficients with non-zero bounds, flattened ``(n_dims * m,)``."""
+        return self.sigma.reshape(-1) > 0
+
+    def trajectory(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``p(z)`` of Eq. 3.2 with the Hermite fitting, shape ``(n_steps, n_dims)``."""
+        gamma = self.gamma0 + self.sigma * z.reshape(self.gamma0.shape)
+        return self.p_base + np.einsum("kti,ki->tk", self.B, gamma)
+
+    def cost_and_gradient(
+        self, z: NDArray[np.float64], arm: Arm, dt: float
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
+        """Torque cost (Eq. 3.4) of ``p(z)`` and its gradient ``df/dz``.
+
+        Returns:
+            ``(f, df/dz (n_dims * m,), p, q)``, or ``None`` when IK fails or the arm is
+            singular at some frame.
+        """
+        p = self.trajectory(z)
+        try:
+            q = arm.ik(p, arm.rest_posture)
+            jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)
+        except UnreachableTargetError:
+            return None
+        tc = arm.torque_cost_gradient(q, dt)
+        df_dp = np.einsum("tj,tjk->tk", tc.gradient, jinv)  # (n_steps, n_dims)
+        df_dgamma = np.einsum("tk,kti->ki", df_dp, self.B)
+        return tc.value, (df_dgamma * self.sigma).reshape(-1), p, q
+
+
+def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> OffspringProblem:
+    """Set up Eq. 3.2-3.6 for a task (PCA of the parents, ridge start, bounds).
+
+    Raises:
+        DegenerateDataError: the parents carry no variance in some dimension.
+    """
+    parents = np.asarray(task.parents, dtype=np.float64)
+    _, n_steps, n_dims = parents.shape
+    m = config.n_components
+    fit = pca_per_dimension(parents, m)
+    mean, C = fit.mean, fit.components  # (n_steps, n_dims), (n_dims, m, n_steps)
+    L = boundary_functional(n_steps)
+    K = correction_operator("hermite", n_steps)
+    b = np.stack([task.start, task.target, np.zeros(n_dims), np.zeros(n_dims)], axis=1)
+    # initial coefficients: ridge solution, Eq. 2.10 (the offset gamma_5 starts at 0)
+    G = ridge_gain(boundary_matrix(C, m), config.lam)  # (n_dims, m + 1, 4)
+    gamma0 = np.einsum("kij,kj->ki", G, b - (L @ mean).T)[:, :m]
+    CT = np.swapaxes(C, 1, 2)  # (n_dims, n_steps, m)
+    B = CT - K @ (L @ CT)  # Hermite-corrected: L @ B = 0, boundary values unaffected
+    p_base = mean + K @ (b.T - L @ mean)  # L @ p_base = b
+    sigma = np.array([config.sigma_position] * 3 + [config.sigma_angle], dtype=np.float64)
+    sigma = np.where(fit.explained_variance_ratio > 0, sigma[:n_dims], 0.0)
+    return OffspringProblem(gamma0=gamma0, sigma=sigma, B=B, p_base=p_base)
+
+
+def make_offspring(
+    task: OffspringTask, *, config: EvolutionConfig, arm: Arm, dt: float
+) -> OffspringResult:
+    """Generate and optimise one offspring (Eq. 3.2-3.6); see the module docstring.
+
+    Args:
+        task: condition set, start and parents.
+        config: the evolution settings (components, ``lam``, bounds, iterations).
+        arm: the robot (inverse kinematics, torque cost and its gradient).
+        dt: sampling period of the primitives in [s].
+
+    Returns:
+        :class:`OffspringResult`; deterministic for the same inputs.
+    """
+    try:
+        problem = offspring_problem(task, config)
+    except PcaimitError as exc:
+        return _reject(task, f"parents degenerate: {exc}")
+    free = problem.free
+    z0 = np.zeros(free.size)
+    start = problem.cost_and_gradient(z0, arm, dt)
+    if start is None:
+        p0 = problem.trajectory(z0)
+        ok = arm.reachable(p0, arm.rest_posture)
+        frame = int(np.argmin(ok))
+        return _reject(
+            task,
+            f"initial trajectory (Eq. 2.10) unreachable at frame {frame} of {len(p0)} "
+            f"({int((~ok).sum())} frames outside the reach or joint limits)",
+        )
+    f0, _, p0, q0 = start
+    scale = 1.0 / max(f0, 1e-12)
+    best = _Best(f0, p0, q0)
+    evaluations = 0
+
+    def objective(zf: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        nonlocal evaluations
+        evaluations += 1
+        z = np.zeros(free.size)
+        z[free] = zf
+        out = problem.cost_and_gradient(z, arm, dt)
+        if out is None:  # outside the reach or limits: steer back towards z = 0
+            return _PENALTY * (1.0 + float(zf @ zf)), 2.0 * _PENALTY * zf
+        f, grad, p, q = out
+        if f < best.cost:
+            best.cost, best.p, best.q = f, p, q
+        return f * scale, grad[free] * scale
+
+    if free.any():
+        minimize(
+            objective,
+            z0[free],
+            jac=True,
+            method="L-BFGS-B",
+            bounds=[(-1.0, 1.0)] * int(free.sum()),
+            options={"maxiter": config.max_iterations, "ftol": 1e-9, "gtol": 1e-8},
+        )
+    primitive = Primitive(
+        p=np.array(best.p),
+        q=np.array(best.q),
+        cost=best.cost,
+        origin="offspring",
+        generation=task.generation,
+        label=f"cs{task.index}",
+    )
+    return OffspringResult(task.index, primitive, "", f0, evaluations)

@@ -1,0 +1,207 @@
+"""Figures of the case studies, like the thesis's Fig. 3.6/3.7 and 4.1-4.5 (matplotlib, Agg).
+
+Each function takes data, draws one PNG and writes it atomically (temporary file, then
+``os.replace``). matplotlib is imported inside the functions, so importing pcaimit does not
+need it.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pcaimit.workspace.regions import Box, Workspace
+
+__all__ = [
+    "plot_generated_motions",
+    "plot_primitives_by_generation",
+    "plot_torque_curve",
+    "save_figure",
+]
+
+
+def save_figure(fig: Any, path: Path) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return path
+
+
+def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    c = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    edges = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if np.count_nonzero(c[i] != c[j]) == 1:
+                edges.append(np.stack([c[i], c[j]]))
+    return edges
+
+
+def _draw_box(ax: Any, lower: Sequence[float], upper: Sequence[float], **style: Any) -> None:
+    for e in _box_edges(lower, upper):
+        ax.plot(e[:, 0], e[:, 1], e[:, 2], **style)
+
+
+def _draw_scene(ax: Any, workspace: Workspace, furniture: Sequence[Box]) -> None:
+    _draw_box(ax, workspace.lower, workspace.upper, color="0.5", lw=0.8)
+    for b in furniture:
+        _draw_box(ax, b.lower, b.upper, color="saddlebrown", lw=0.8, alpha=0.6)
+    ax.scatter([0], [0], [0], color="k", s=20)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+
+
+def plot_primitives_by_generation(
+    snapshots: Sequence[tuple[int, NDArray[np.float64], NDArray[np.bool_]]],
+    workspace: Workspace,
+    condition_xyz: NDArray[np.float64],
+    reachable: NDArray[np.bool_],
+    path: Path,
+    *,
+    title: str = "",
+) -> Path:
+    """Fig. 4.1/4.2: wrist paths of the database at chosen generations, plus top and side views.
+
+    Args:
+        snapshots: ``(generation, trajectories (n, n_steps, 4), is_demo (n,))`` each.
+        workspace: the workspace (box and furniture).
+        condition_xyz: all condition-set positions, ``(n_cs, 3)``; ``reachable`` marks them.
+        path: the PNG to write.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(snapshots)
+    fig = plt.figure(figsize=(4.2 * (n + 2), 4.2))
+    for i, (gen, P, is_demo) in enumerate(snapshots):
+        ax = fig.add_subplot(1, n + 2, i + 1, projection="3d")
+        _draw_scene(ax, workspace, workspace.furniture)
+        for traj, demo in zip(P, is_demo, strict=True):
+            ax.plot(*traj[:, :3].T, color="tab:blue" if demo else "tab:orange", lw=0.7)
+        ax.scatter(*condition_xyz[reachable].T, s=6, color="k")
+        ax.scatter(*condition_xyz[~reachable].T, s=12, color="r", marker="x")
+        ax.set_title(f"generation {gen}: {len(P)} primitives")
+    gen, P, is_demo = snapshots[-1]
+    for j, (a, b, name) in enumerate(((0, 1, "top view (x-y)"), (0, 2, "side view (x-z)"))):
+        ax2 = fig.add_subplot(1, n + 2, n + 1 + j)
+        for traj, demo in zip(P, is_demo, strict=True):
+            ax2.plot(traj[:, a], traj[:, b], color="tab:blue" if demo else "tab:orange", lw=0.7)
+        ax2.scatter(condition_xyz[reachable, a], condition_xyz[reachable, b], s=6, color="k")
+        ax2.scatter(
+            condition_xyz[~reachable, a], condition_xyz[~reachable, b], s=12, color="r", marker="x"
+        )
+        ax2.set_aspect("equal")
+        ax2.set_title(f"{name}, generation {gen}")
+        ax2.set_xlabel("xyz"[a] + " [m]")
+        ax2.set_ylabel("xyz"[b] + " [m]")
+    if title:
+        fig.suptitle(title)
+    return save_figure(fig, path)
+
+
+def plot_torque_curve(
+    curves: dict[str, Sequence[float]],
+    path: Path,
+    *,
+    ylabel: str = "average torque cost [N$^2$ m$^2$ s]",
+) -> Path:
+    """Fig. 4.3: average torque cost per generation (generation 0: the demonstrations).
+
+    Args:
+        curves: label -> values per generation, starting at generation 0.
+        path: the PNG to write.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for label, values in curves.items():
+        ax.plot(range(len(values)), values, marker="o", label=label)
+    ax.set_xlabel("generation")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return save_figure(fig, path)
+
+
+def plot_generated_motions(
+    motions: Sequence[dict[str, Any]],
+    workspace: Workspace,
+    path: Path,
+    *,
+    n_poses: int = 8,
+) -> Path:
+    """Fig. 4.4/4.5: generated reaching motions with the arm drawn at several instants.
+
+    Args:
+        motions: each ``{"shoulder", "elbow", "wrist": (n_steps, 3), "region": (lower, upper),
+            "label": str}``.
+        workspace: for the furniture and the box.
+        path: the PNG to write.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(12.5, 4.2 * len(motions)))
+    for r, m in enumerate(motions):
+        frames = np.linspace(0, len(m["wrist"]) - 1, n_poses).round().astype(int)
+        views = ((None, "3D"), ((0, 1), "front view (y-z)"), ((0, 2), "side view (x-z)"))
+        for c, (axes, name) in enumerate(views):
+            if axes is None:
+                ax = fig.add_subplot(len(motions), 3, 3 * r + 1, projection="3d")
+                _draw_scene(ax, workspace, workspace.furniture)
+                _draw_box(ax, m["region"][0], m["region"][1], color="tab:green", lw=1.2)
+                for f in frames:
+                    chain = np.stack([m["shoulder"][f], m["elbow"][f], m["wrist"][f]])
+                    ax.plot(*chain.T, color="0.3", lw=1.5, alpha=0.4 + 0.6 * f / frames[-1])
+                ax.plot(*m["wrist"].T, color="tab:red", lw=1.2)
+                ax.set_title(m["label"])
+                continue
+            a, b = (1, 2) if name.startswith("front") else (0, 2)
+            ax2 = fig.add_subplot(len(motions), 3, 3 * r + c + 1)
+            for f in frames:
+                chain = np.stack([m["shoulder"][f], m["elbow"][f], m["wrist"][f]])
+                ax2.plot(
+                    chain[:, a], chain[:, b], color="0.3", lw=1.5, alpha=0.4 + 0.6 * f / frames[-1]
+                )
+            ax2.plot(m["wrist"][:, a], m["wrist"][:, b], color="tab:red", lw=1.2)
+            lo, hi = m["region"]
+            ax2.add_patch(
+                plt.Rectangle(
+                    (lo[a], lo[b]),
+                    hi[a] - lo[a],
+                    max(hi[b] - lo[b], 1e-3),
+                    fill=False,
+                    color="tab:green",
+                )
+            )
+            ax2.set_aspect("equal")
+            ax2.set_title(name)
+            ax2.set_xlabel("xyz"[a] + " [m]")
+            ax2.set_ylabel("xyz"[b] + " [m]")
+    return save_figure(fig, path)

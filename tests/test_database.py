@@ -1,0 +1,202 @@
+"""The clustered database: round trip, every corruption case, online generation (Chapter 4)."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from test_evolution import DT, robot_demos
+
+from pcaimit import DatabaseFormatError, TargetOutsideWorkspaceError
+from pcaimit.database import MotionDatabase, build_clusters, storage
+from pcaimit.robot import Arm
+from pcaimit.workspace import Workspace
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return Arm.default()
+
+
+@pytest.fixture(scope="module")
+def database(arm):
+    demos = robot_demos(arm, np.random.default_rng(11), n=12)
+    P = np.stack([d.p for d in demos])
+    ws = Workspace("two", (0.2, -0.2, -0.25), (0.4, -0.1, -0.25))
+    return MotionDatabase.from_primitives(
+        P, ws, start=arm.augmented(arm.rest_posture), dt=DT, arm=arm, metadata={"case": "test"}
+    )
+
+
+@pytest.fixture
+def saved(database, tmp_path):
+    path = tmp_path / "database.npz"
+    database.save(path)
+    return path
+
+
+def test_clusters_hold_the_primitives_of_their_closed_region(database):
+    ws = database.workspace
+    assert [c.region for c in database.clusters] == sorted(c.region for c in database.clusters)
+    for c in database.clusters:
+        lo, hi = ws.membership_bounds[c.region]
+        assert np.all((c.targets[:, :3] >= lo - 1e-9) & (c.targets[:, :3] <= hi + 1e-9))
+        assert c.basis.n_components == min(5, len(c.targets))
+
+
+def test_a_target_on_a_shared_face_joins_both_clusters():
+    ws = Workspace("two", (0.0, 0.0, 0.0), (0.2, 0.1, 0.0))
+    s = np.linspace(0, 1, 20)[:, None]
+    goals = [[0.05, 0.05, 0], [0.07, 0.02, 0], [0.1, 0.05, 0], [0.15, 0.05, 0], [0.12, 0.08, 0]]
+    bump = np.sin(np.pi * s)
+    P = np.stack(
+        [
+            np.concatenate([np.asarray(g) * s + 0.01 * (i + 1) * bump, 0.1 * s * (i + 1)], axis=1)
+            for i, g in enumerate(goals)
+        ]
+    )
+    clusters = build_clusters(P, ws, 0.1)
+    assert [len(c.targets) for c in clusters] == [3, 3]  # the face point is in both
+
+
+def test_round_trip_is_exact(database, saved, arm):
+    loaded = MotionDatabase.load(saved, arm)
+    assert len(loaded.clusters) == len(database.clusters)
+    for a, b in zip(database.clusters, loaded.clusters, strict=True):
+        assert a.region == b.region
+        np.testing.assert_array_equal(a.basis.mean, b.basis.mean)
+        np.testing.assert_array_equal(a.basis.components, b.basis.components)
+        np.testing.assert_array_equal(a.targets, b.targets)
+    target = [0.3, -0.15, -0.25]
+    np.testing.assert_array_equal(database.generate(target).q, loaded.generate(target).q)
+    manifest = json.loads(saved.with_suffix(".json").read_text())
+    assert manifest["schema_version"] == storage.SCHEMA_VERSION
+    assert manifest["metadata"] == {"case": "test"}
+    assert manifest["robot"]["joints"] == list(arm.joint_names)
+    assert not list(saved.parent.glob("*.tmp"))
+
+
+def test_truncated_file(saved):
+    data = saved.read_bytes()
+    saved.write_bytes(data[: len(data) // 2])
+    with pytest.raises(
+        DatabaseFormatError,
+        match=r"database.npz: not a readable .npz database \(truncated or corrupted",
+    ):
+        MotionDatabase.load(saved)
+
+
+def test_random_bytes_and_missing_file(tmp_path):
+    bad = tmp_path / "database.npz"
+    bad.write_bytes(np.random.default_rng(0).bytes(1000))
+    with pytest.raises(DatabaseFormatError, match="not a readable .npz database"):
+        MotionDatabase.load(bad)
+    with pytest.raises(DatabaseFormatError, match="nothere.npz: no such database file"):
+        MotionDatabase.load(tmp_path / "nothere.npz")
+
+
+def _rewrite(path, change_arrays=None, change_manifest=None):
+    with np.load(path, allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    manifest = json.loads(arrays["__manifest__"].tobytes().decode())
+    if change_arrays:
+        change_arrays(arrays)
+    if change_manifest:
+        change_manifest(manifest)
+    arrays["__manifest__"] = np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def test_tampered_array_fails_its_checksum(saved):
+    def tamper(arrays):
+        key = next(k for k in arrays if k.endswith("/mean"))
+        arrays[key] = arrays[key] + 1e-12
+
+    _rewrite(saved, change_arrays=tamper)
+    with pytest.raises(DatabaseFormatError, match=r"array 'region\d{3}/mean' fails its checksum"):
+        MotionDatabase.load(saved)
+
+
+def test_newer_schema_is_refused(saved):
+    _rewrite(saved, change_manifest=lambda m: m.update(schema_version=storage.SCHEMA_VERSION + 1))
+    with pytest.raises(
+        DatabaseFormatError, match=r"schema version 2 is newer than this pcaimit reads \(1\)"
+    ):
+        MotionDatabase.load(saved)
+
+
+def test_missing_and_extra_arrays(saved):
+    _rewrite(saved, change_arrays=lambda a: a.pop("start"))
+    with pytest.raises(DatabaseFormatError, match=r"missing: \['start'\]"):
+        MotionDatabase.load(saved)
+
+
+def test_missing_manifest_and_wrong_robot(saved, tmp_path, arm):
+    with np.load(saved, allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files if k != "__manifest__"}
+    bare = tmp_path / "bare.npz"
+    np.savez(bare, **arrays)
+    with pytest.raises(DatabaseFormatError, match="no manifest"):
+        MotionDatabase.load(bare)
+    _rewrite(saved, change_manifest=lambda m: m["robot"].update(joints=["a"] * 7))
+    # the checksums still hold, the robot does not
+    with pytest.raises(DatabaseFormatError, match=r"written for joints \['a'"):
+        MotionDatabase.load(saved, arm)
+
+
+def test_a_failed_write_leaves_the_old_file_intact(database, saved, monkeypatch):
+    before = saved.read_bytes()
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(storage.np, "savez", boom)
+    with pytest.raises(OSError, match="disk full"):
+        database.save(saved)
+    assert saved.read_bytes() == before
+    assert not list(saved.parent.glob(".*.tmp"))
+    assert zipfile.is_zipfile(saved)
+
+
+def test_online_generation_hits_the_target_and_respects_the_limits(database, arm):
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        target = np.array([rng.uniform(0.22, 0.38), rng.uniform(-0.19, -0.11), -0.25])
+        m = database.generate(target)
+        assert m.feasible and not m.outside_workspace and m.unreachable_frames == ()
+        np.testing.assert_allclose(m.p[-1, :3], target, atol=1e-12)
+        np.testing.assert_allclose(arm.augmented(m.q)[-1, :3], target, atol=1e-9)
+        np.testing.assert_allclose(m.p[0], database.start, atol=1e-12)
+        assert np.all(m.q >= arm.lower - 1e-12) and np.all(m.q <= arm.upper + 1e-12)
+        assert np.isfinite(m.torque_cost) and m.torque_cost > 0
+        assert m.region in database.workspace.regions_containing(target)
+
+
+def test_outside_the_workspace(database):
+    with pytest.raises(
+        TargetOutsideWorkspaceError,
+        match=r"target \(0.5000, -0.1500, -0.2500\) m is outside workspace 'two'",
+    ):
+        database.generate([0.5, -0.15, -0.25])
+    m = database.generate([0.19, -0.15, -0.25], nearest=True)
+    assert m.outside_workspace and m.feasible
+
+
+def test_unreachable_frames_are_reported_not_hidden(database):
+    # an elbow elevation the joint limits cannot give at this target
+    m = database.generate([0.3, -0.15, -0.25], q_E=2.5)
+    assert not m.feasible and m.unreachable_frames
+    assert np.all(np.isnan(m.q[list(m.unreachable_frames)]))
+    assert np.isnan(m.torque_cost)
+
+
+def test_replan_continues_to_the_new_target(database, arm):
+    m = database.generate([0.3, -0.12, -0.25])
+    m2 = database.replan(m, 1.2, [0.34, -0.18, -0.25])
+    c = round(1.2 / DT)
+    np.testing.assert_array_equal(m2.p[: c + 1], m.p[: c + 1])
+    np.testing.assert_allclose(m2.p[-1, :3], [0.34, -0.18, -0.25], atol=1e-12)
+    assert m2.feasible
