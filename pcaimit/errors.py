@@ -18,6 +18,7 @@ __all__ = [
     "MocapFormatWarning",
     "NameNotFoundError",
     "PcaimitError",
+    "RetargetingError",
     "ShapeError",
     "SingularBoundaryError",
     "TargetOutsideWorkspaceError",
@@ -73,6 +74,11 @@ class MocapFormatWarning(UserWarning):
 
 class MarkerNotFoundError(NameNotFoundError):
     """A marker label required by the marker map is absent from the file."""
+
+
+class RetargetingError(PcaimitError, ValueError):
+    """Retargeting (Appendix A) cannot use a recording: too few frames, a frame the
+    optimisation cannot fit, an empty folder (names the file and the frame)."""
 
 
 class MarkerGapError(PcaimitError, ValueError):

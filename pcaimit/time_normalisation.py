@@ -132,7 +132,8 @@ def smooth(y: ArrayLike, dt: float, *, lam: float | None = None) -> NDArray[np.f
     """Smoothing spline through uniformly sampled data, evaluated at the same samples.
 
     Minimises ``sum (y_i - f(t_i))^2 + lam * integral f''(t)^2 dt`` per column (scipy's
-    ``make_smoothing_spline``); ``lam=None`` chooses it by generalised cross-validation.
+    ``make_smoothing_spline``); ``lam=None`` chooses it per column by generalised
+    cross-validation, a given ``lam`` smooths all columns in one solve.
 
     Args:
         y: shape ``(n_frames, n_dims)``, ``n_frames >= 5``.
@@ -147,6 +148,8 @@ def smooth(y: ArrayLike, dt: float, *, lam: float | None = None) -> NDArray[np.f
     if arr.shape[0] < 5:
         raise ShapeError(f"y: smoothing needs at least 5 frames, got {arr.shape[0]}")
     t = np.arange(arr.shape[0]) * dt
+    if lam is not None:  # one spline solve for all columns (15x faster for 15 markers)
+        return np.asarray(make_smoothing_spline(t, arr, lam=lam, axis=0)(t), dtype=np.float64)
     out = np.empty_like(arr)
     for k in range(arr.shape[1]):
         col = arr[:, k]

@@ -3,8 +3,9 @@
 ``read_markers(path)`` reads C3D, TRC and Vicon Nexus CSV files into a :class:`MarkerSet`
 (positions in metres, NaN where occluded). A :class:`MarkerMap` says which labels are the
 shoulder, elbow, wrist, thumb and pinky; :func:`fill_gaps` fills short occlusion gaps and
-refuses long ones. :mod:`pcaimit.mocap.synthetic` generates the bundled (synthetic)
-reaching demonstrations in ``data/demos``.
+refuses long ones. :func:`retarget` turns a recording into the robot's joint and augmented
+trajectories (scaled model, Eq. A.1-A.4, Eq. 3.1). :mod:`pcaimit.mocap.synthetic`
+generates the bundled (synthetic) reaching demonstrations in ``data/demos``.
 """
 
 from pcaimit.mocap.c3d import read_c3d, write_c3d
@@ -17,7 +18,23 @@ from pcaimit.mocap.marker_map import (
     MarkerMap,
 )
 from pcaimit.mocap.marker_set import MarkerSet
+from pcaimit.mocap.posture_error import FrameSolution, PostureError
 from pcaimit.mocap.reader import READERS, read_arm_markers, read_markers
+from pcaimit.mocap.retarget_config import RetargetConfig
+from pcaimit.mocap.retargeting import (
+    RetargetedDemo,
+    RetargetingError,
+    RetargetResiduals,
+    retarget,
+    retarget_folder,
+)
+from pcaimit.mocap.scaled_model import (
+    ScaledModel,
+    SegmentLengths,
+    base_from_lab_axes,
+    scale_to_robot,
+    segment_lengths,
+)
 from pcaimit.mocap.trc import read_trc, write_trc
 from pcaimit.mocap.vicon_csv import read_vicon_csv
 
@@ -27,9 +44,18 @@ __all__ = [
     "PYOMECA_MARKER_MAP",
     "READERS",
     "ArmMarkers",
+    "FrameSolution",
     "Gap",
     "MarkerMap",
     "MarkerSet",
+    "PostureError",
+    "RetargetConfig",
+    "RetargetResiduals",
+    "RetargetedDemo",
+    "RetargetingError",
+    "ScaledModel",
+    "SegmentLengths",
+    "base_from_lab_axes",
     "fill_gaps",
     "find_gaps",
     "read_arm_markers",
@@ -37,6 +63,10 @@ __all__ = [
     "read_markers",
     "read_trc",
     "read_vicon_csv",
+    "retarget",
+    "retarget_folder",
+    "scale_to_robot",
+    "segment_lengths",
     "write_c3d",
     "write_trc",
 ]
