@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from pcaimit import __version__
 from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
 from pcaimit.database.storage import read_npz, write_npz
-from pcaimit.errors import DatabaseFormatError, InvalidValueError
+from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
 from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
@@ -127,11 +127,12 @@ class MotionDatabase:
     def _motion(
         self, p: NDArray[np.float64], region: int, outside: bool, with_cost: bool
     ) -> Motion:
-        ok = self.arm.reachable(p, self.arm.rest_posture)
-        if ok.all():
+        try:  # the common case: one inverse-kinematics pass
             q = self.arm.ik(p, self.arm.rest_posture)
+            ok = np.ones(p.shape[0], dtype=bool)
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-        else:
+        except UnreachableTargetError:
+            ok = self.arm.reachable(p, self.arm.rest_posture)
             q = np.full((p.shape[0], 7), np.nan)
             good = np.flatnonzero(ok)
             if good.size:

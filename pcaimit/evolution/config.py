@@ -26,6 +26,10 @@ class EvolutionConfig:
         sigma_angle: the same for the ``q_E`` row, [rad].
         max_generations: generation cap of the termination rule.
         max_iterations: optimiser iterations per offspring (L-BFGS-B).
+        max_line_search: line-search steps per iteration (L-BFGS-B ``maxls``). Trial points
+            outside the reach or joint limits are frequent; with scipy's default of 20 an
+            offspring took ~70 evaluations for a 12 % cost reduction, with 4 it takes ~13
+            for 9 % (measured on the shelf case's first generation).
         stop_when_worse: stop when the average torque cost rises (Section 3.2.5).
     """
 
@@ -37,6 +41,7 @@ class EvolutionConfig:
     sigma_angle: tuple[float, float, float, float] = (0.3, 0.3, 0.05, 0.05)
     max_generations: int = 12
     max_iterations: int = 15
+    max_line_search: int = 4
     stop_when_worse: bool = True
 
     def __post_init__(self) -> None:
@@ -54,10 +59,10 @@ class EvolutionConfig:
                 raise InvalidValueError(
                     f"{name}: expected {self.n_components} numbers >= 0, got {value!r}"
                 )
-        if self.max_generations < 1 or self.max_iterations < 1:
+        if self.max_generations < 1 or self.max_iterations < 1 or self.max_line_search < 1:
             raise InvalidValueError(
-                "max_generations and max_iterations: expected >= 1, got "
-                f"{self.max_generations!r} and {self.max_iterations!r}"
+                "max_generations, max_iterations, max_line_search: expected >= 1, got "
+                f"{self.max_generations!r}, {self.max_iterations!r}, {self.max_line_search!r}"
             )
 
     def to_dict(self) -> dict[str, Any]:

@@ -242,7 +242,12 @@ def make_offspring(
             jac=True,
             method="L-BFGS-B",
             bounds=[(-1.0, 1.0)] * int(free.sum()),
-            options={"maxiter": config.max_iterations, "ftol": 1e-9, "gtol": 1e-8},
+            options={
+                "maxiter": config.max_iterations,
+                "maxls": config.max_line_search,
+                "ftol": 1e-9,
+                "gtol": 1e-8,
+            },
         )
     primitive = Primitive(
         p=np.array(best.p),

@@ -77,13 +77,17 @@ def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.f
             naming the frame.
     """
     J = augmented_jacobian(arm, q)[..., :4]  # (n_steps, 4, 4)
-    cond = np.linalg.cond(J)
-    bad = ~np.isfinite(cond) | (cond > 1e10)
+    # |det| relative to the product of the column norms (1 for orthogonal columns): a cheap
+    # singularity test (an SVD per frame costs as much as the rest of the Jacobian)
+    det = np.abs(np.linalg.det(J))
+    scale = np.prod(np.linalg.norm(J, axis=-2), axis=-1)
+    ratio = det / np.maximum(scale, np.finfo(float).tiny)
+    bad = ~np.isfinite(ratio) | (ratio < 1e-10)
     if bad.any():
         frame = int(np.argmax(bad))
         raise UnreachableTargetError(
-            f"frame {frame}: the augmented position is singular in the joints (condition "
-            f"number {cond[frame]:.3g}; straight arm or vertical shoulder-wrist line)"
+            f"frame {frame}: the augmented position is singular in the joints (relative "
+            f"determinant {ratio[frame]:.3g}; straight arm or vertical shoulder-wrist line)"
         )
     out = np.zeros((*q.shape[:-1], q.shape[-1], 4))
     out[..., :4, :] = np.linalg.inv(J)

@@ -71,6 +71,8 @@ class Workspace:
     region_size: float = 0.1
     furniture: tuple[Box, ...] = ()
     _grid: NDArray[np.int64] = field(init=False, repr=False, compare=False)
+    _bounds: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _membership: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         lo = check_array(self.lower, f"workspace {self.name!r}: lower", (3,))
@@ -91,6 +93,19 @@ class Workspace:
         object.__setattr__(self, "lower", tuple(float(x) for x in lo))
         object.__setattr__(self, "upper", tuple(float(x) for x in hi))
         object.__setattr__(self, "_grid", np.maximum(whole.astype(np.int64), 1))
+        # derived once: region boxes and their membership slabs (read-only)
+        step = np.where(hi > lo, size, 0.0)
+        idx = np.stack(np.unravel_index(np.arange(self.n_regions), self.shape), axis=1)
+        lower = lo + idx * step
+        bounds = np.stack([lower, np.minimum(lower + step, hi)], axis=1)
+        member = bounds.copy()
+        flat = hi <= lo
+        member[:, 0, flat] -= 0.5 * size
+        member[:, 1, flat] += 0.5 * size
+        for arr in (bounds, member):
+            arr.setflags(write=False)
+        object.__setattr__(self, "_bounds", bounds)
+        object.__setattr__(self, "_membership", member)
 
     # ---------------------------------------------------------------- geometry
     @property
@@ -106,12 +121,7 @@ class Workspace:
     @property
     def region_bounds(self) -> NDArray[np.float64]:
         """Closed boxes of the regions, ``(n_regions, 2, 3)`` in [m], C order over x, y, z."""
-        lo = np.asarray(self.lower)
-        hi = np.asarray(self.upper)
-        step = np.where(hi > lo, self.region_size, 0.0)
-        idx = np.stack(np.unravel_index(np.arange(self.n_regions), self.shape), axis=1)
-        lower = lo + idx * step
-        return np.stack([lower, np.minimum(lower + step, hi)], axis=1)
+        return self._bounds
 
     @property
     def region_centres(self) -> NDArray[np.float64]:
@@ -122,11 +132,7 @@ class Workspace:
     @property
     def membership_bounds(self) -> NDArray[np.float64]:
         """``region_bounds`` with flat axes thickened to ``region_size``, ``(n_regions, 2, 3)``."""
-        b = self.region_bounds.copy()
-        flat = np.asarray(self.upper) <= np.asarray(self.lower)
-        b[:, 0, flat] -= 0.5 * self.region_size
-        b[:, 1, flat] += 0.5 * self.region_size
-        return b
+        return self._membership
 
     def contains(self, xyz: ArrayLike) -> NDArray[np.bool_]:
         """Whether points lie in the closed workspace (flat axes thickened), ``xyz.shape[:-1]``."""
@@ -146,7 +152,7 @@ class Workspace:
             region indices in increasing order; empty outside the workspace.
         """
         p = check_array(xyz, "target", (3,))
-        b = self.membership_bounds
+        b = self._membership
         tol = MEMBERSHIP_TOLERANCE
         inside = np.all((p >= b[:, 0] - tol) & (p <= b[:, 1] + tol), axis=1)
         return tuple(int(i) for i in np.flatnonzero(inside))

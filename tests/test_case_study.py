@@ -1,0 +1,55 @@
+"""The table case end to end on the bundled demonstrations, with a short evolution."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pcaimit.case_study import THESIS, chapter4_table, run_case
+from pcaimit.case_study_report import write_case_outputs
+from pcaimit.database import MotionDatabase
+from pcaimit.evolution import EvolutionConfig
+
+
+@pytest.fixture(scope="module")
+def table():
+    return run_case("table", config=EvolutionConfig(max_generations=2, max_iterations=3))
+
+
+def test_counts_of_the_table_case(table):
+    assert len(table.demos) == THESIS["table"]["demonstrations"] == 16
+    assert (len(table.condition_sets.xyz), table.condition_sets.n_reachable) == (32, 19)
+    assert len(table.evolution.reports) == 2
+    assert table.evolution.reports[0].tried > 0
+    # every demonstration starts where the offspring start (the common start)
+    starts = np.array([d.p[0] for d in table.demos])
+    np.testing.assert_allclose(starts.mean(axis=0), table.database.start, atol=1e-12)
+    assert np.abs(starts - table.database.start).max() < 0.02
+
+
+def test_torque_cost_falls_over_the_generations_once_the_sets_are_covered(table):
+    curve = table.torque_curve
+    assert len(curve) == 3 and np.all(np.isfinite(curve))
+    assert curve[-1] < curve[0]
+
+
+def test_outputs_are_written_and_the_database_loads(table, tmp_path):
+    written = write_case_outputs(table, tmp_path, n_check=20)
+    names = {p.name for p in written}
+    assert {
+        "database.npz",
+        "fig4_3_torque.png",
+        "fig4_primitives.png",
+        "fig4_generated.png",
+        "report.json",
+    } <= names
+    db = MotionDatabase.load(tmp_path / "database.npz")
+    assert len(db.clusters) == len(table.database.clusters)
+    report = json.loads((tmp_path / "report.json").read_text())
+    check = report["online_check"]
+    assert check["n_targets"] == 20 and check["feasible_final"] > 0
+    assert check["max_endpoint_error"] < 1e-9
+    text = chapter4_table([table])
+    assert "demonstrations (table)" in text and "| 16     | 16" in text
