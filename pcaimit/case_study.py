@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pcaimit.atomic_write import atomic_write_bytes
 from pcaimit.database import MotionDatabase
-from pcaimit.database.storage import atomic_write_bytes
 from pcaimit.evolution import (
     EvolutionConfig,
     EvolutionResult,
@@ -93,8 +93,29 @@ class CaseStudyResult:
 
     @property
     def torque_curve(self) -> list[float]:
-        """Average torque cost of the database per generation, generation 0 first (Fig. 4.3)."""
+        """Average torque cost of the database per generation, generation 0 first (Fig. 4.3).
+
+        While the evolution spreads to farther condition sets this average can rise even
+        though every accepted offspring is cheaper than its predecessor; see
+        :attr:`torque_curve_like_for_like`.
+        """
         return [p.average_cost for p in self.evolution.history]
+
+    @property
+    def torque_curve_like_for_like(self) -> list[float]:
+        """Average cost over the demonstrations and the condition sets filled in generation 1,
+        per generation from 1 on: the same primitives, so the effect of the optimisation
+        without that of the growing coverage."""
+        hist = self.evolution.history
+        if len(hist) < 2:
+            return []
+        keep = [j for j, s in enumerate(hist[1].slots) if s is not None]
+        out = []
+        for pop in hist[1:]:
+            costs = [d.cost for d in pop.demonstrations]
+            costs += [pop.slots[j].cost for j in keep]  # type: ignore[union-attr]
+            out.append(float(np.mean(costs)))
+        return out
 
 
 def demonstration_primitives(demos: Sequence[RetargetedDemo], arm: Arm) -> tuple[Primitive, ...]:
@@ -190,6 +211,7 @@ def chapter4_table(results: Sequence[CaseStudyResult]) -> str:
         ev = r.evolution
         filled = sum(s is not None for s in ev.population.slots)
         curve = ", ".join(f"{v:.1f}" for v in r.torque_curve)
+        like = ", ".join(f"{v:.1f}" for v in r.torque_curve_like_for_like)
         rows.append(
             [
                 (f"demonstrations ({r.case})", th.get("demonstrations"), len(r.demos)),
@@ -210,6 +232,7 @@ def chapter4_table(results: Sequence[CaseStudyResult]) -> str:
                     f"{filled + len(r.demos)} ({filled} + {len(r.demos)})",
                 ),
                 ("average torque cost per generation, gen 0 first", "falls (Fig. 4.3)", curve),
+                ("same, demos + sets filled in gen 1, gen 1 first", "-", like),
                 (
                     "wall time ingestion / evolution / export [s]",
                     "-",

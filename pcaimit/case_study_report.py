@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from pcaimit.atomic_write import atomic_write_bytes
 from pcaimit.case_study import CaseStudyResult
 from pcaimit.database import MotionDatabase
-from pcaimit.database.storage import atomic_write_bytes
 from pcaimit.figures import plot_generated_motions, plot_primitives_by_generation, plot_torque_curve
 
 __all__ = ["OnlineCheck", "online_check", "random_targets", "write_case_outputs"]
@@ -137,9 +137,14 @@ def write_case_outputs(result: CaseStudyResult, out_dir: Path, *, n_check: int =
             ),
         )
     )
-    written.append(
-        plot_torque_curve({result.case: result.torque_curve}, out_dir / "fig4_3_torque.png")
-    )
+    curves = {
+        f"{result.case}: whole database": result.torque_curve,
+        f"{result.case}: demos + sets filled in generation 1": [
+            float("nan"),
+            *result.torque_curve_like_for_like,
+        ],
+    }
+    written.append(plot_torque_curve(curves, out_dir / "fig4_3_torque.png"))
     db = result.database
     motions = []
     for x in random_targets(result, 2, np.random.default_rng(1)):
@@ -163,6 +168,7 @@ def write_case_outputs(result: CaseStudyResult, out_dir: Path, *, n_check: int =
         "case": result.case,
         "stop_reason": result.evolution.stop_reason,
         "torque_curve": result.torque_curve,
+        "torque_curve_like_for_like": result.torque_curve_like_for_like,
         "generations": [
             {k: v for k, v in asdict(r).items() if k not in ("rejected", "offspring_costs")}
             | {"n_rejected": len(r.rejected)}

@@ -7,15 +7,14 @@ need it.
 
 from __future__ import annotations
 
-import os
-import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pcaimit.atomic_write import write_atomic
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = [
@@ -28,18 +27,14 @@ __all__ = [
 
 def save_figure(fig: Any, path: Path) -> Path:
     """Save a matplotlib figure as PNG atomically and close it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-        import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt
 
+    try:
+        return write_atomic(
+            path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+        )
+    finally:
         plt.close(fig)
-    return path
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
@@ -121,7 +116,7 @@ def plot_primitives_by_generation(
 
 
 def plot_torque_curve(
-    curves: dict[str, Sequence[float]],
+    curves: Mapping[str, Sequence[float]],
     path: Path,
     *,
     ylabel: str = "average torque cost [N$^2$ m$^2$ s]",

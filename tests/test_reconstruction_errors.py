@@ -122,3 +122,14 @@ def test_never_a_raw_linalg_error(rng):
         pytest.fail("raw LinAlgError escaped")
     except PcaimitError:
         pass
+
+
+def test_nan_around_t_c_is_named(basis):
+    y = basis.generate(np.zeros(4), np.ones(4))
+    y[51, 2] = np.nan  # the sample after t_c = 1.0 s enters the velocity at t_c
+    with pytest.raises(InvalidValueError, match=r"y'\(t_c\): contains NaN or inf"):
+        basis.replan(y, 1.0, np.ones(4))
+    y[51, 2] = 0.0
+    y[50, 0] = np.inf
+    with pytest.raises(InvalidValueError, match=r"y\(t_c\): contains NaN or inf"):
+        basis.replan(y, 1.0, np.ones(4))

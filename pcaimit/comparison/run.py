@@ -19,18 +19,16 @@ OpenBLAS runs on one thread unless ``--blas-threads`` says otherwise
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
 
 import pandas as pd
 from matplotlib.figure import Figure
 
+from pcaimit.atomic_write import write_atomic
 from pcaimit.comparison.experiment import FAR_TARGETS, ShapeRun, run_shape
 from pcaimit.comparison.figures import figure_methods, figure_reconstruction
 from pcaimit.comparison.lasa import load_lasa
@@ -90,20 +88,6 @@ class ComparisonResult:
     summary: pd.DataFrame
     files: dict[str, Path]
     seconds: float
-
-
-def write_atomic(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
-    """Write ``path`` through a temporary file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _save_figure(fig: Figure, path: Path) -> Path:

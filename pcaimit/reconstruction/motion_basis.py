@@ -451,19 +451,17 @@ class MotionBasis:
                 f"0..{self.duration:g} s)"
             )
         gains = self._segment_gains(lam, correction, solver, n_components)
-        if not np.isfinite(traj[c - 1 : c + 2]).all():
-            raise InvalidValueError(f"y: NaN or inf around t_c (samples {c - 1}..{c + 1})")
-        v_c = velocity_at(traj, c, self.dt)
+        block, b_mean = gains.raw_layout(c, np.asarray(self.components), self.dt)
+        # NaN or inf around t_c shows in y(t_c) or in the velocity (from y[c - 1], y[c + 1])
         d = self._boundary_rows(
             traj[c],
             new_goal,
-            v_c,
+            velocity_at(traj, c, self.dt),
             new_goal_vel,
             names=("y(t_c)", "new_goal", "y'(t_c)", "new_goal_vel"),
         )
-        seg_duration = (self.n_steps - 1 - c) * self.dt
-        d[2:] *= seg_duration
+        d -= b_mean
         out = traj.copy()
-        out[c:] = gains.continue_from(c, self.mean, self.components, d.T)
+        out[c:] = self.mean[c:] + (d.reshape(-1) @ block).reshape(-1, self.n_dims)
         out[c] = traj[c]  # exact already up to rounding; keep y bit-identical up to t_c
         return out

@@ -65,6 +65,10 @@ class SegmentGains:
     n_used: int
     correction: str
     _corrections: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+    _operators: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+    _raw: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = field(
+        default_factory=dict, repr=False
+    )
 
     @classmethod
     def build(
@@ -107,6 +111,53 @@ class SegmentGains:
             self._corrections[n_seg] = K
         return K
 
+    def operator_for(self, c: int, components: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The affine map ``A_c`` of the segment from ``c`` (cached per ``c``).
+
+        ``p_seg = mean[c:] + A_c @ (b - b_mean[c])`` per dimension, with
+        ``A_c = [pc_1 .. pc_m, 1] G_c + K (I - P_c G_c)`` (Eq. 2.10-2.12 on the segment).
+
+        Returns:
+            shape ``(n_dims, n_steps - c, 4)``.
+        """
+        A = self._operators.get(c)
+        if A is None:
+            m = self.n_used
+            G = self.gain[c]  # (n_dims, m + 1 + 4, 4)
+            basis = np.swapaxes(components[:, :m, c:], 1, 2)  # (n_dims, n_seg, m)
+            A = basis @ G[:, :m, :] + G[:, m : m + 1, :]
+            if self.correction != "none":
+                A = A + self.correction_for(basis.shape[1]) @ G[:, m + 1 :, :]
+            A.setflags(write=False)
+            self._operators[c] = A
+        return A
+
+    def raw_layout(
+        self, c: int, components: NDArray[np.float64], dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``A_c`` laid out for unscaled boundary values, as ``GenerationOperator.raw_block``.
+
+        Returns:
+            ``(raw_block, raw_b_mean)``: shapes ``(4 n_dims, n_seg n_dims)`` and
+            ``(4, n_dims)``; the segment is ``mean[c:] + ((b_raw - raw_b_mean).ravel() @
+            raw_block).reshape(n_seg, n_dims)`` with ``b_raw`` rows ``[x_c, x_f, v_c, v_f]``.
+        """
+        cached = self._raw.get(c)
+        if cached is None:
+            A = self.operator_for(c, components)  # (n_dims, n_seg, 4)
+            n_dims, n_seg, _ = A.shape
+            duration = (n_seg - 1) * dt
+            unscale = np.array([1.0, 1.0, duration, duration])
+            layout = np.zeros((4, n_dims, n_seg, n_dims))
+            for k in range(n_dims):
+                layout[:, k, :, k] = (A[k] * unscale).T
+            block = layout.reshape(4 * n_dims, n_seg * n_dims)
+            b_mean = np.ascontiguousarray(self.b_mean[c].T / unscale[:, None])
+            for arr in (block, b_mean):
+                arr.setflags(write=False)
+            cached = self._raw[c] = (block, b_mean)
+        return cached
+
     def continue_from(
         self,
         c: int,
@@ -125,11 +176,7 @@ class SegmentGains:
         Returns:
             shape ``(n_steps - c, n_dims)``.
         """
-        m = self.n_used
-        wr = (self.gain[c] @ (b - self.b_mean[c])[:, :, None])[:, :, 0]  # (n_dims, m + 5)
-        y = (wr[:, None, :m] @ components[:, :m, c:])[:, 0, :].T  # Eq. 2.11
+        A = self.operator_for(c, components)
+        y = (A @ (b - self.b_mean[c])[:, :, None])[:, :, 0].T
         y += mean[c:]
-        y += wr[:, m]
-        if self.correction != "none":
-            y += self.correction_for(y.shape[0]) @ wr[:, m + 1 :].T
         return y
