@@ -60,3 +60,22 @@ def test_straight_arm_is_reported(arm):
         UnreachableTargetError, match=r"frame 0: the augmented position is singular"
     ):
         inverse_augmented_jacobian(arm, q)
+
+
+def test_screw_jacobian_equals_pinocchio_frame_jacobian(arm, trajectory):
+    geo = arm.geometry
+    pose = geo.pose(trajectory, 7)
+    for point in ("elbow", "wrist", "thumb", "pinky"):
+        np.testing.assert_allclose(
+            geo.point_jacobian(pose, point), arm.jacobian(trajectory, point), atol=1e-12
+        )
+
+
+def test_closed_form_elevation_gradient_equals_its_finite_difference_fallback(arm, trajectory):
+    from pcaimit.robot.augmented_jacobian import _elevation_gradient
+
+    pts = arm.positions(trajectory)
+    exact = _elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7)
+    numeric = _elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7, numeric=True)
+    for a, b in zip(exact, numeric, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)

@@ -267,6 +267,11 @@ class Arm:
             pinky=found.get("pinky"),
         )
 
+    @property
+    def geometry(self) -> ChainGeometry:
+        """Screw axes and named points of the chain (vectorised kinematics)."""
+        return self._geometry
+
     def _augmented(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         geometry = self._geometry
         n_joints = max(geometry.parents[p] for p in ("elbow", "wrist")) + 1

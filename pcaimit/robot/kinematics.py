@@ -133,6 +133,34 @@ class ChainGeometry:
         r = pose.rotations[..., j, :, :]
         return np.einsum("...jk,k->...j", r, x0) + pose.translations[..., j, :]
 
+    def point_jacobian(
+        self, pose: ChainPose, role: str, x: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """Position Jacobian of a named point, vectorised: ``J[:, i] = a_i x (x - o_i)``.
+
+        ``a_i`` is the world axis of joint ``i`` and ``o_i`` a world point on it (joint ``i``
+        leaves the points of its own axis fixed, so ``o_i = G_0..i c_i``); joints after the
+        point's parent do not move it. Agrees with Pinocchio's ``LOCAL_WORLD_ALIGNED``
+        frame Jacobian (tested).
+
+        Args:
+            pose: from :meth:`pose` with at least ``parents[role] + 1`` joints.
+            role: the point.
+            x: its position if already computed, shape ``(..., 3)``.
+
+        Returns:
+            shape ``(..., 3, 7)`` in [m/rad].
+        """
+        lead = pose.translations.shape[:-2]
+        x = self.position(pose, role) if x is None else x
+        J = np.zeros((*lead, 3, len(self.axes)))
+        for i in range(self.parents[role] + 1):
+            a = self.world_axis(pose, i)
+            o = np.einsum("...jk,k->...j", pose.rotations[..., i, :, :], self.origins[i])
+            o = o + pose.translations[..., i, :]
+            J[..., :, i] = np.cross(a, x - o)
+        return J
+
     def world_axis(self, pose: ChainPose, i: int) -> NDArray[np.float64]:
         """Axis of joint ``i`` at the posture, shape ``(..., 3)``: ``R_0..i-1 b_i``."""
         if i == 0:
