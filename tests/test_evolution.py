@@ -216,3 +216,48 @@ def test_config_is_validated():
         EvolutionConfig(radius=0)
     with pytest.raises(InvalidValueError, match="sigma_angle: expected 4 numbers >= 0"):
         EvolutionConfig(sigma_angle=(0.1, 0.1))
+
+
+def _report(generation, coverage, costs, accepted=1):
+    from pcaimit.evolution import GenerationReport
+
+    return GenerationReport(
+        generation=generation,
+        tried=len(costs),
+        accepted=accepted,
+        rejected={},
+        waiting=0,
+        offspring_costs=costs,
+        torque_avg=1.0,
+        coverage=coverage,
+        n_primitives=1,
+    )
+
+
+def test_termination_rule():
+    from pcaimit.evolution import termination_reason
+
+    config = EvolutionConfig(max_generations=5)
+    first = _report(1, 0.5, {0: 10.0, 1: 20.0})
+    assert termination_reason([first], config) is None
+    # the offspring average rose, but the database still spread: go on
+    spreading = _report(2, 0.8, {0: 11.0, 1: 21.0, 2: 5.0})
+    assert termination_reason([first, spreading], config) is None
+    # no new set filled and the like-for-like average rose: stop
+    stalled = _report(3, 0.8, {0: 11.5, 1: 21.0, 2: 5.0})
+    assert termination_reason([first, spreading, stalled], config).startswith(
+        "generation 3: offspring average on the 3 condition sets of both generations rose"
+    )
+    assert (
+        termination_reason(
+            [first, spreading, stalled], EvolutionConfig(max_generations=5, stop_when_worse=False)
+        )
+        is None
+    )
+    better = _report(3, 0.8, {0: 10.5, 1: 21.0, 2: 5.0})
+    assert termination_reason([first, spreading, better], config) is None
+    assert (
+        termination_reason([first, _report(2, 0.5, {}, accepted=0)], config)
+        == "generation 2 changed nothing"
+    )
+    assert termination_reason([_report(5, 0.9, {0: 1.0})], config) == "generation cap (5)"

@@ -254,7 +254,8 @@ def termination_reason(reports: Sequence[GenerationReport], config: EvolutionCon
     """Why the evolution stops after the last of ``reports``, or ``None`` to go on.
 
     The rule of Section 3.2.5 as pcaimit reads it (see :func:`evolve`): a generation that
-    accepted nothing; the offspring average rising like for like
+    accepted nothing; once the database no longer spreads (the generation filled no new
+    condition set), the offspring average rising like for like
     (:func:`offspring_average_rose`, if ``config.stop_when_worse``); the generation cap.
     """
     if not reports:
@@ -262,7 +263,8 @@ def termination_reason(reports: Sequence[GenerationReport], config: EvolutionCon
     last = reports[-1]
     if last.accepted == 0:
         return f"generation {last.generation} changed nothing"
-    rose = offspring_average_rose(reports[-2], last) if len(reports) > 1 else None
+    spreading = len(reports) < 2 or last.coverage > reports[-2].coverage
+    rose = offspring_average_rose(reports[-2], last) if not spreading else None
     if config.stop_when_worse and rose is not None:
         return (
             f"generation {last.generation}: offspring average on the {rose[2]} condition sets "
@@ -291,8 +293,11 @@ def evolve(
     of the whole database is not a usable test (filling a new, farther condition set
     raises it even when every offspring improves), so pcaimit compares the offspring of
     two consecutive generations over the condition sets both produced
-    (:func:`offspring_average_rose`); the generation that fails the test is kept (its
-    accepted offspring are improvements) and the loop stops. It also stops when a
+    (:func:`offspring_average_rose`), and only once a generation fills no new condition
+    set: while the database still spreads, the offspring of a set are re-optimised from a
+    changing parent set and their average moves by a few 0.01 % either way (measured), which
+    stopped the shelf case at 57 % coverage. The generation that fails the test is kept
+    (its accepted offspring are improvements) and the loop stops. It also stops when a
     generation changes nothing, and after ``config.max_generations``.
     """
     population = Population(demonstrations, (None,) * condition_sets.n_reachable, 0)
