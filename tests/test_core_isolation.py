@@ -1,0 +1,35 @@
+"""The numeric core never imports the pipeline's tools (STYLE.md: pure core, thin edges)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "pcaimit"
+FORBIDDEN = ("prefect", "mlflow", "rerun", "dask", "distributed")
+
+
+def test_importing_every_module_loads_no_pipeline_tool():
+    modules = sorted(
+        ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+        for p in PACKAGE.rglob("*.py")
+        if p.name not in ("__main__.py",)
+    )
+    code = (
+        "import importlib, sys\n"
+        f"for m in {modules!r}:\n"
+        "    importlib.import_module(m.removesuffix('.__init__'))\n"
+        f"bad = sorted(m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r})\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"pcaimit imported {out.stdout.strip()}"
+    assert len(modules) > 40
+
+
+def test_no_source_file_mentions_an_import_of_them():
+    for path in PACKAGE.rglob("*.py"):
+        text = path.read_text()
+        for name in FORBIDDEN:
+            assert f"import {name}" not in text and f"from {name}" not in text, path
