@@ -1,0 +1,266 @@
+"""Rerun recordings: the review of a pipeline run, and a single generated motion.
+
+``rerun runs/<case>/review.rrd`` replays a run: the workspace (region boxes, the table or
+shelf), the condition sets coloured by state on the ``generation`` timeline (red
+unreachable, grey empty, green filled, orange filled or improved in that generation), the
+demonstrations, each generation's primitives, the torque curve (Fig. 4.3), and generated
+motions of the arm (shoulder-elbow-wrist-hand line strips) animated on the ``time``
+timeline. Files are written to a temporary name and renamed when the stream is closed
+(the footer is written on close), so a reader never sees half a recording.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from pcaimit.case_study import CaseStudyResult
+from pcaimit.case_study_report import random_targets
+from pcaimit.database import MotionDatabase
+from pcaimit.database.motion_database import Motion
+from pcaimit.robot import Arm
+from pcaimit.workspace.regions import Workspace
+
+__all__ = ["APP_ID", "arm_chain", "blueprint", "record_motion", "record_run"]
+
+APP_ID = "pcaimit"
+
+_RED = (220, 50, 47)
+_GREY = (150, 150, 150)
+_GREEN = (40, 160, 60)
+_ORANGE = (255, 140, 0)
+_BLUE = (38, 110, 220)
+_BROWN = (139, 90, 43)
+
+
+def blueprint() -> rrb.Blueprint:
+    """The layout: the 3D scene beside the torque curve and the coverage."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", name="workspace and motions"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="plots/torque", name="average torque cost (Fig. 4.3)"),
+                rrb.TimeSeriesView(origin="plots/coverage", name="coverage of the condition sets"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=False,
+    )
+
+
+def arm_chain(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Shoulder, elbow, wrist and hand (mid thumb-pinky, else the wrist) per frame,
+    shape ``(n_frames, 4, 3)`` in [m]; NaN frames of ``q`` give NaN points."""
+    good = np.isfinite(q).all(axis=1)
+    out = np.full((q.shape[0], 4, 3), np.nan)
+    if good.any():
+        pts = arm.positions(q[good])
+        hand = (
+            pts.wrist if pts.thumb is None or pts.pinky is None else 0.5 * (pts.thumb + pts.pinky)
+        )
+        out[good] = np.stack([pts.shoulder, pts.elbow, pts.wrist, hand], axis=1)
+    return out
+
+
+def _log_workspace(rec: rr.RecordingStream, workspace: Workspace) -> None:
+    b = workspace.region_bounds
+    half = np.maximum(0.5 * (b[:, 1] - b[:, 0]), 1e-3)
+    rec.log(
+        "world/workspace/regions",
+        rr.Boxes3D(
+            centers=0.5 * (b[:, 0] + b[:, 1]),
+            half_sizes=half,
+            colors=[_GREY] * len(b),
+            labels=[f"region {i}" for i in range(len(b))],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    if workspace.furniture:
+        lo = np.array([f.lower for f in workspace.furniture])
+        hi = np.array([f.upper for f in workspace.furniture])
+        rec.log(
+            "world/furniture",
+            rr.Boxes3D(
+                centers=0.5 * (lo + hi),
+                half_sizes=np.maximum(0.5 * (hi - lo), 1e-3),
+                colors=[_BROWN] * len(lo),
+                labels=[f.name for f in workspace.furniture],
+                fill_mode="solid",
+            ),
+            static=True,
+        )
+    rec.log(
+        "world/shoulder",
+        rr.Points3D([[0.0, 0.0, 0.0]], radii=0.02, labels=["shoulder"]),
+        static=True,
+    )
+
+
+def _log_motion(
+    rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm, color: Sequence[int]
+) -> None:
+    chain = arm_chain(arm, motion.q)
+    rec.log(f"{entity}/wrist_path", rr.LineStrips3D([motion.p[:, :3]], colors=[color]), static=True)
+    rec.log(
+        f"{entity}/target",
+        rr.Points3D([motion.p[-1, :3]], radii=0.015, colors=[color]),
+        static=True,
+    )
+    for k, t in enumerate(motion.t):
+        rec.set_time("time", duration=float(t))
+        if np.isfinite(chain[k]).all():
+            rec.log(f"{entity}/arm", rr.LineStrips3D([chain[k]], colors=[color], radii=0.008))
+            rec.log(f"{entity}/joints", rr.Points3D(chain[k], radii=0.015, colors=[color]))
+        else:
+            rec.log(f"{entity}/arm", rr.Clear(recursive=False))
+    rec.reset_time()
+
+
+def _save(path: Path, app_id: str, recording_id: str, write: object) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        with rr.RecordingStream(app_id, recording_id=recording_id) as rec:
+            rec.save(tmp, default_blueprint=blueprint())
+            write(rec)  # type: ignore[operator]
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+    return path
+
+
+def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions: int = 3) -> Path:
+    """Write the review recording of a pipeline run (see the module docstring).
+
+    Args:
+        result: the run's demonstrations, condition sets, evolution and database.
+        path: the ``.rrd`` file.
+        seed: seed of the random targets of the generated motions.
+        n_motions: generated motions to animate.
+    """
+    db = result.database
+    arm = db.arm
+    cs = result.condition_sets
+    kept = np.flatnonzero(cs.reachable)
+
+    def write(rec: rr.RecordingStream) -> None:
+        _log_workspace(rec, result.workspace)
+        rec.log(
+            "world/demonstrations",
+            rr.LineStrips3D(
+                [d.p[:, :3] for d in result.demos],
+                colors=[_BLUE] * len(result.demos),
+                labels=[d.source.name for d in result.demos],
+                radii=0.003,
+            ),
+            static=True,
+        )
+        for pop in result.evolution.history:
+            rec.set_time("generation", sequence=pop.generation)
+            colors = np.array([_RED] * len(cs.xyz), dtype=np.uint8)
+            for j, i in enumerate(kept):
+                slot = pop.slots[j]
+                changed = slot is not None and slot.generation == pop.generation
+                colors[i] = (
+                    _ORANGE
+                    if changed and pop.generation > 0
+                    else (_GREEN if slot is not None else _GREY)
+                )
+            rec.log(
+                "world/condition_sets",
+                rr.Points3D(
+                    cs.xyz, colors=colors, radii=0.01, labels=[f"cs{j}" for j in range(len(cs.xyz))]
+                ),
+            )
+            offspring = [s for s in pop.slots if s is not None]
+            if offspring:
+                rec.log(
+                    "world/primitives",
+                    rr.LineStrips3D(
+                        [s.p[:, :3] for s in offspring],
+                        colors=[
+                            _ORANGE if s.generation == pop.generation else _GREEN for s in offspring
+                        ],
+                        labels=[s.label for s in offspring],
+                        radii=0.002,
+                    ),
+                )
+            else:
+                rec.log("world/primitives", rr.Clear(recursive=False))
+            rec.log("plots/torque/average", rr.Scalars(pop.average_cost))
+            rec.log("plots/coverage/fraction", rr.Scalars(pop.coverage))
+        rec.reset_time()
+        rec.log(
+            "plots/torque/average",
+            rr.SeriesLines(names="average torque cost [N^2 m^2 s]"),
+            static=True,
+        )
+        rec.log("plots/coverage/fraction", rr.SeriesLines(names="filled / reachable"), static=True)
+        targets = random_targets(result, n_motions, np.random.default_rng(seed + 1))
+        palette = [(200, 30, 30), (30, 130, 200), (120, 60, 180), (20, 150, 120)]
+        for k, x in enumerate(targets):
+            motion = db.generate(x)
+            _log_motion(rec, f"world/motions/m{k}", motion, arm, palette[k % len(palette)])
+
+    return _save(path, APP_ID, f"{result.case}-review", write)
+
+
+def record_motion(
+    motion: Motion,
+    db: MotionDatabase,
+    path: Path,
+    *,
+    first: Motion | None = None,
+    change_at: float | None = None,
+) -> Path:
+    """Write one generated motion (and, after re-planning, the motion it replaced).
+
+    Args:
+        motion: the motion to animate.
+        db: its database (workspace and arm).
+        path: the ``.rrd`` file.
+        first: the original motion when ``motion`` is a re-planned one (drawn faint).
+        change_at: the re-planning instant in [s].
+    """
+
+    def write(rec: rr.RecordingStream) -> None:
+        _log_workspace(rec, db.workspace)
+        if first is not None:
+            rec.log(
+                "world/original/wrist_path",
+                rr.LineStrips3D([first.p[:, :3]], colors=[_GREY]),
+                static=True,
+            )
+            rec.log(
+                "world/original/target",
+                rr.Points3D([first.p[-1, :3]], radii=0.015, colors=[_GREY]),
+                static=True,
+            )
+        if change_at is not None:
+            k = int(np.argmin(np.abs(motion.t - change_at)))
+            rec.log(
+                "world/change",
+                rr.Points3D(
+                    [motion.p[k, :3]],
+                    radii=0.012,
+                    colors=[_ORANGE],
+                    labels=[f"t_c = {change_at:g} s"],
+                ),
+                static=True,
+            )
+        _log_motion(rec, "world/motion", motion, db.arm, _RED)
+        for k, t in enumerate(motion.t):
+            rec.set_time("time", duration=float(t))
+            rec.log("plots/torque/q_E", rr.Scalars(float(motion.p[k, 3])))
+        rec.reset_time()
+
+    return _save(path, APP_ID, "generated-motion", write)

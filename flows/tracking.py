@@ -1,0 +1,275 @@
+"""MLflow tracking of pipeline runs and of the LASA comparison.
+
+The store is ``MLFLOW_TRACKING_URI`` or ``sqlite:///mlflow.db`` in the working directory.
+Each case has its experiment ``pcaimit-<case>``; with a local sqlite store its artifacts go
+to ``mlartifacts/pcaimit-<case>`` beside ``mlflow.db``, set explicitly (MLflow would
+otherwise pick ``./mlruns`` relative to whatever directory the process runs in).
+Everything is logged through :class:`mlflow.tracking.MlflowClient` with an explicit run id
+(MLflow's active run is thread-local; the pipeline's tasks run on other threads or
+machines). Look at it with::
+
+    mlflow ui --backend-store-uri sqlite:///mlflow.db
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from mlflow.entities import Metric, Param, RunTag
+from mlflow.tracking import MlflowClient
+
+from flows.fingerprint import code_version
+from pcaimit.evolution import GenerationReport, Population
+from pcaimit.robot import Arm
+
+if TYPE_CHECKING:
+    from flows.pipeline import PipelineConfig
+    from pcaimit.case_study import CaseStudyResult
+    from pcaimit.comparison.run import ComparisonResult
+
+__all__ = ["RunTracker", "artifact_root", "default_tracking_uri", "experiment_id", "log_comparison"]
+
+
+def default_tracking_uri(workdir: Path | None = None) -> str:
+    """``MLFLOW_TRACKING_URI``, else ``sqlite:///<workdir>/mlflow.db`` (absolute)."""
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    base = (Path.cwd() if workdir is None else workdir).resolve()
+    return f"sqlite:///{base / 'mlflow.db'}"
+
+
+def artifact_root(tracking_uri: str) -> Path | None:
+    """``mlartifacts/`` beside a local sqlite store (``sqlite:///dir/mlflow.db`` gives
+    ``dir/mlartifacts``); ``None`` for a tracking server, which has its own."""
+    if not tracking_uri.startswith("sqlite:///"):
+        return None
+    db = Path(tracking_uri.removeprefix("sqlite:///"))
+    if tracking_uri.startswith("sqlite:////"):
+        db = Path("/" + tracking_uri.removeprefix("sqlite:////"))
+    return db.resolve().parent / "mlartifacts"
+
+
+def experiment_id(client: MlflowClient, name: str, tracking_uri: str) -> str:
+    """The experiment ``name``, created with a project-local artifact location if new."""
+    exp = client.get_experiment_by_name(name)
+    if exp is not None:
+        return str(exp.experiment_id)
+    root = artifact_root(tracking_uri)
+    location = None if root is None else (root / name).as_uri()
+    return str(client.create_experiment(name, artifact_location=location))
+
+
+def _flat(prefix: str, value: Any) -> str:
+    if isinstance(value, tuple | list):
+        return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+    return str(value)
+
+
+@dataclass
+class RunTracker:
+    """One MLflow run of one pipeline run.
+
+    Attributes:
+        client: the MLflow client.
+        run_id: the run.
+        tracking_uri: the store.
+    """
+
+    client: MlflowClient
+    run_id: str
+    tracking_uri: str
+
+    @classmethod
+    def start(
+        cls,
+        config: PipelineConfig,
+        arm: Arm,
+        *,
+        n_demos: int,
+        tracking_uri: str | None = None,
+    ) -> RunTracker:
+        """Create the run in experiment ``pcaimit-<case>`` and log its parameters."""
+        uri = tracking_uri or default_tracking_uri()
+        client = MlflowClient(tracking_uri=uri)
+        exp = experiment_id(client, f"pcaimit-{config.name}", uri)
+        ev = config.evolution
+        run = client.create_run(
+            exp,
+            run_name=f"{config.name} lam={ev.lam:g} r={ev.radius:g} m={ev.n_components}",
+            tags={"case": config.name, "task_runner": config.task_runner},
+        )
+        params = {
+            "case": config.name,
+            "lam": ev.lam,
+            "radius": ev.radius,
+            "sigma_position": ev.sigma_position,
+            "sigma_angle": ev.sigma_angle,
+            "components": ev.n_components,
+            "min_parents": ev.min_parents,
+            "max_generations": ev.max_generations,
+            "max_iterations": ev.max_iterations,
+            "stop_when_worse": ev.stop_when_worse,
+            "seed": config.seed,
+            "robot": arm.name,
+            "code_version": code_version(),
+            "demos_dir": str(config.demo_folder),
+            "n_demos": n_demos,
+            "task_runner": config.task_runner,
+        }
+        client.log_batch(
+            run.info.run_id,
+            params=[Param(k, _flat(k, v)) for k, v in params.items()],
+        )
+        return cls(client, run.info.run_id, uri)
+
+    def _metrics(self, values: Mapping[str, float], step: int) -> None:
+        import time
+
+        ms = int(time.time() * 1000)
+        self.client.log_batch(
+            self.run_id, metrics=[Metric(k, float(v), ms, step) for k, v in values.items()]
+        )
+
+    def log_start(self, population: Population) -> None:
+        """Generation 0 (the demonstrations) of the per-generation metrics."""
+        self._metrics(
+            {
+                "torque_avg": population.average_cost,
+                "n_primitives": len(population.primitives),
+                "coverage": population.coverage,
+                "offspring_accepted": 0,
+            },
+            0,
+        )
+
+    def log_generation(self, report: GenerationReport) -> None:
+        """``torque_avg`` (Fig. 4.3), ``n_primitives``, ``offspring_accepted``, ``coverage``,
+        ``offspring_tried``, ``waiting``, at step = generation."""
+        self._metrics(
+            {
+                "torque_avg": report.torque_avg,
+                "n_primitives": report.n_primitives,
+                "offspring_accepted": report.accepted,
+                "offspring_tried": report.tried,
+                "coverage": report.coverage,
+                "waiting": report.waiting,
+            },
+            report.generation,
+        )
+
+    def finish(
+        self,
+        result: CaseStudyResult,
+        files: Mapping[str, Path],
+        *,
+        online_ms: float,
+        states: Mapping[str, str],
+    ) -> None:
+        """Final metrics, the artifacts, the stop reason; ends the run as FINISHED."""
+        ev = result.evolution
+        pop = ev.population
+        final = {
+            "regions": len(result.database.clusters),
+            "primitives": len(pop.primitives),
+            "generations": len(ev.reports),
+            "condition_sets_reachable": result.condition_sets.n_reachable,
+            "final_torque_avg": pop.average_cost,
+            "final_coverage": pop.coverage,
+            "online_generation_ms": online_ms,
+            "tasks_cached": sum(s == "Cached" for s in states.values()),
+            "tasks_total": len(states),
+        }
+        report = files.get("report.json")
+        if report is not None:
+            check = json.loads(report.read_text()).get("online_check", {})
+            for key in ("feasible_final", "n_targets", "max_endpoint_error"):
+                if key in check:
+                    final[f"online_{key}"] = float(check[key])
+        for key, value in result.seconds.items():
+            final[f"seconds_{key}"] = value
+        self._metrics(final, len(ev.reports))
+        self.client.log_batch(
+            self.run_id,
+            tags=[
+                RunTag("stop_reason", ev.stop_reason[:5000]),
+                RunTag("database", str(files.get("database.npz", ""))),
+                RunTag("recording", str(files.get("review.rrd", ""))),
+            ],
+        )
+        folders = {".npz": "database", ".json": "database", ".png": "figures", ".rrd": "recording"}
+        for path in sorted(files.values()):
+            self.client.log_artifact(self.run_id, str(path), folders.get(path.suffix, ""))
+        self.client.set_terminated(self.run_id, "FINISHED")
+
+    def fail(self) -> None:
+        """End the run as FAILED (an interrupted or failed pipeline run)."""
+        try:
+            self.client.set_terminated(self.run_id, "FAILED")
+        except Exception:  # pragma: no cover - the store itself is gone
+            pass
+
+
+def log_comparison(
+    result: ComparisonResult, *, tracking_uri: str | None = None, quick: bool = False
+) -> tuple[str, list[str]]:
+    """Log the LASA comparison: a parent run with the tables and figures, one child run
+    per method with its metrics per shape (``<shape>.<column>``).
+
+    Returns:
+        ``(parent run id, child run ids)``.
+    """
+    uri = tracking_uri or default_tracking_uri()
+    client = MlflowClient(tracking_uri=uri)
+    exp = experiment_id(client, "pcaimit-lasa-comparison", uri)
+    shapes: Sequence[str] = [r.shape.name for r in result.runs]
+    parent = client.create_run(
+        exp,
+        run_name=f"comparison {' '.join(shapes)}{' quick' if quick else ''}",
+        tags={"kind": "comparison"},
+    )
+    pid = parent.info.run_id
+    client.log_batch(
+        pid,
+        params=[
+            Param("shapes", ",".join(shapes)),
+            Param("quick", str(quick)),
+            Param("code_version", code_version()),
+        ],
+    )
+    children = []
+    summary = result.summary
+    for method in dict.fromkeys(summary.index.get_level_values("method")):
+        run = client.create_run(
+            exp,
+            run_name=str(method),
+            tags={"mlflow.parentRunId": pid, "kind": "method", "method": str(method)},
+        )
+        rid = run.info.run_id
+        rows = summary.xs(method, level="method")
+        metrics = []
+        for shape, row in rows.iterrows():
+            for col, value in row.items():
+                if value == value:  # not NaN
+                    metrics.append(Metric(f"{shape}.{col}", float(value), 0, 0))
+        client.log_batch(
+            rid,
+            params=[
+                Param("method", str(method)),
+                Param("shapes", ",".join(shapes)),
+                Param("quick", str(quick)),
+            ],
+            metrics=metrics,
+        )
+        client.set_terminated(rid, "FINISHED")
+        children.append(rid)
+    for path in sorted(result.files.values()):
+        client.log_artifact(pid, str(path))
+    client.log_metric(pid, "seconds", result.seconds)
+    client.set_terminated(pid, "FINISHED")
+    return pid, children

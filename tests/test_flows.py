@@ -1,0 +1,276 @@
+"""The Prefect pipeline on a tiny case: caching, partial re-runs, resume, MLflow, Rerun, Dask.
+
+Five of the bundled table demonstrations in a temporary folder, two generations of three
+optimiser iterations. Prefect's home, its result store and MLflow's store all live in
+temporary folders, set before prefect is imported.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+_TMP = Path(tempfile.mkdtemp(prefix="pcaimit-test-flows-"))
+for _key, _value in {
+    "PREFECT_HOME": str(_TMP / "prefect-home"),
+    "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(_TMP / "prefect-results"),
+    "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
+    "DO_NOT_TRACK": "true",
+    "MLFLOW_DISABLE_TELEMETRY": "true",
+    "PREFECT_LOGGING_LEVEL": "WARNING",
+}.items():
+    os.environ[_key] = _value
+os.environ.pop("PREFECT_API_URL", None)
+os.environ.pop("MLFLOW_TRACKING_URI", None)
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:  # flows/ before it is an installed package
+    sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from mlflow.tracking import MlflowClient  # noqa: E402
+from prefect.testing.utilities import prefect_test_harness  # noqa: E402
+from rerun.chunk import RrdReader  # noqa: E402
+
+import flows.pipeline as pipeline_module  # noqa: E402
+from flows.pipeline import PipelineConfig, PipelineResult, run_pipeline  # noqa: E402
+from flows.runners import make_task_runner  # noqa: E402
+from pcaimit.case_study import common_start, demonstration_primitives  # noqa: E402
+from pcaimit.evolution import EvolutionConfig, evolve  # noqa: E402
+from pcaimit.mocap import read_markers, write_c3d  # noqa: E402
+from pcaimit.mocap.marker_set import MarkerSet  # noqa: E402
+from pcaimit.mocap.retargeting import retarget_folder  # noqa: E402
+from pcaimit.robot import Arm  # noqa: E402
+from pcaimit.workspace import find_condition_sets, load_workspace  # noqa: E402
+
+TABLE = REPO / "data" / "demos" / "table"
+TINY = EvolutionConfig(max_generations=2, max_iterations=3)
+N_DEMOS = 5
+
+
+@pytest.fixture(scope="session")
+def harness():
+    with prefect_test_harness(server_startup_timeout=120):
+        yield
+
+
+def _copy_demos(folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    for f in sorted(TABLE.glob("*.c3d"))[:N_DEMOS]:
+        shutil.copy(f, folder / f.name)
+    return folder
+
+
+def _config(root: Path, demos: Path, **changes) -> PipelineConfig:
+    base = {
+        "case": "table",
+        "demos_dir": demos,
+        "evolution": TINY,
+        "out": root / "runs",
+        "store": root / "store",
+        "n_check": 10,
+        "tracking_uri": f"sqlite:///{root / 'mlflow.db'}",
+    }
+    base.update(changes)
+    return PipelineConfig(**base)
+
+
+def _arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def assert_same_database(a: Path, b: Path) -> None:
+    """Same arrays bit for bit, the same manifest (checksums included), the same bytes."""
+    x, y = _arrays(a), _arrays(b)
+    assert sorted(x) == sorted(y)
+    for key in x:
+        assert x[key].dtype == y[key].dtype and x[key].shape == y[key].shape, key
+        assert x[key].tobytes() == y[key].tobytes(), key
+    assert a.with_suffix(".json").read_bytes() == b.with_suffix(".json").read_bytes()
+    assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.fixture(scope="module")
+def runs(harness, tmp_path_factory) -> tuple[PipelineConfig, PipelineResult, PipelineResult]:
+    """A first run (tracked and recorded) and a second one with unchanged inputs."""
+    root = tmp_path_factory.mktemp("main")
+    cfg = _config(root, _copy_demos(root / "demos"))
+    first = run_pipeline(cfg)
+    db = first.files["database.npz"]
+    kept = root / "first.npz"
+    shutil.copy(db, kept)
+    shutil.copy(db.with_suffix(".json"), kept.with_suffix(".json"))
+    state = run_pipeline(cfg, return_state=True)
+    assert state.is_completed(), state
+    second = state.result()
+    return cfg, first, second, kept
+
+
+def test_first_run_computes_every_task(runs):
+    cfg, first, _, _ = runs
+    assert first.states, "no task states recorded"
+    assert set(first.states.values()) == {"Completed"}, first.states
+    names = set(first.states)
+    assert {f"ingest-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
+    assert {f"retarget-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
+    assert {"plan-generation-1", "select-survivors-1", "plan-generation-2", "export"} <= names
+    assert any(n.startswith("offspring-2-cs") for n in names)
+    for name in ("database.npz", "database.json", "fig4_3_torque.png", "review.rrd"):
+        assert (cfg.outputs / name).is_file(), name
+    assert not list(cfg.out.glob(".*partial*")), "staging folder left behind"
+
+
+def test_second_run_is_served_from_the_cache(runs):
+    _, first, second, kept = runs
+    assert set(second.states) == set(first.states)
+    not_cached = {k: v for k, v in second.states.items() if v != "Cached"}
+    assert not not_cached, not_cached
+    assert_same_database(kept, second.files["database.npz"])
+
+
+def test_flow_gives_the_library_evolution_bit_for_bit(runs):
+    """The flow's generations are :func:`pcaimit.evolution.evolve`, computed in Prefect."""
+    cfg, first, _, _ = runs
+    arm = Arm.default()
+    demos = retarget_folder(cfg.demo_folder, arm)
+    cs = find_condition_sets(load_workspace("table"), arm)
+    ref = evolve(
+        demonstration_primitives(demos, arm),
+        cs,
+        TINY,
+        arm,
+        start=common_start(demos),
+        dt=demos[0].dt,
+    )
+    got = first.case.evolution
+    assert got.stop_reason == ref.stop_reason
+    assert [r.torque_avg for r in got.reports] == [r.torque_avg for r in ref.reports]
+    P_ref = np.stack([p.p for p in ref.population.primitives])
+    P_got = np.stack([p.p for p in got.population.primitives])
+    assert P_ref.tobytes() == P_got.tobytes()
+
+
+def test_mlflow_holds_params_metric_history_and_artifacts(runs):
+    cfg, first, _, _ = runs
+    client = MlflowClient(tracking_uri=cfg.tracking_uri)
+    run = client.get_run(first.run_id)
+    assert run.info.status == "FINISHED"
+    assert client.get_experiment(run.info.experiment_id).name == "pcaimit-table"
+    assert client.get_experiment(run.info.experiment_id).artifact_location.startswith("file://")
+    p = run.data.params
+    assert p["case"] == "table" and float(p["lam"]) == TINY.lam and p["components"] == "4"
+    assert p["robot"] == Arm.default().name and "+" in p["code_version"]
+    history = client.get_metric_history(first.run_id, "torque_avg")
+    steps = sorted((m.step, m.value) for m in history)
+    curve = first.case.torque_curve
+    assert [s for s, _ in steps] == list(range(len(curve)))
+    assert np.allclose([v for _, v in steps], curve, rtol=0, atol=0)
+    accepted = client.get_metric_history(first.run_id, "offspring_accepted")
+    assert [m.value for m in sorted(accepted, key=lambda m: m.step)][1:] == [
+        r.accepted for r in first.case.evolution.reports
+    ]
+    final = run.data.metrics
+    assert final["regions"] == len(first.case.database.clusters)
+    assert final["primitives"] == len(first.case.evolution.population.primitives)
+    assert final["online_generation_ms"] > 0
+    artifacts = {
+        a.path
+        for folder in ("database", "figures", "recording")
+        for a in client.list_artifacts(first.run_id, folder)
+    }
+    assert {
+        "database/database.npz",
+        "database/database.json",
+        "figures/fig4_3_torque.png",
+        "figures/fig4_primitives.png",
+        "recording/review.rrd",
+    } <= artifacts
+
+
+def test_recording_reads_back(runs):
+    _, first, _, _ = runs
+    reader = RrdReader(first.files["review.rrd"])
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    summary = reader.store().summary()
+    lines = summary.splitlines()
+
+    def has(entity: str, timeline: str | None) -> bool:
+        return any(
+            line.split()[0] == entity and (timeline is None or f"'{timeline}'" in line)
+            for line in lines
+        )
+
+    for entity in ("/world/workspace/regions", "/world/furniture", "/world/demonstrations"):
+        assert has(entity, None), entity
+    assert has("/world/condition_sets", "generation")
+    assert has("/world/primitives", "generation")
+    assert has("/plots/torque/average", "generation")
+    assert has("/world/motions/m0/arm", "time")
+    stream = (
+        reader.store().stream().filter(content="/world/condition_sets", has_timeline="generation")
+    )
+    rows = sum(c.num_rows for c in stream.to_chunks())
+    assert rows == len(first.case.evolution.history)
+
+
+def _shifted(path: Path, dx: float) -> None:
+    m = read_markers(path)
+    write_c3d(path, MarkerSet(m.names, m.positions + np.array([dx, 0.0, 0.0]), m.rate, m.source))
+
+
+def test_changing_one_file_reruns_only_what_depends_on_it(harness, tmp_path):
+    demos = _copy_demos(tmp_path / "demos")
+    cfg = _config(
+        tmp_path,
+        demos,
+        evolution=EvolutionConfig(max_generations=1, max_iterations=2),
+        track=False,
+        record=False,
+    )
+    run_pipeline(cfg)
+    _shifted(demos / "demo_03.c3d", 0.004)
+    again = run_pipeline(cfg).states
+    for i in range(1, N_DEMOS + 1):
+        expected = "Completed" if i == 3 else "Cached"
+        assert again[f"ingest-demo_0{i}.c3d"] == expected, (i, again)
+        assert again[f"retarget-demo_0{i}.c3d"] == expected, (i, again)
+    assert again["condition-sets"] == "Cached"
+    assert again["demonstration-primitives"] == "Completed"
+    assert again["plan-generation-1"] == "Completed"
+
+
+def test_interrupted_run_resumes_in_the_generation_it_stopped(runs, tmp_path, monkeypatch):
+    cfg0, *_, kept = runs
+    cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False)
+    real = pipeline_module.select_survivors
+
+    def interrupted(population, *args, **kwargs):
+        if population.generation == 1:  # computing generation 2
+            raise RuntimeError("killed in generation 2")
+        return real(population, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline_module, "select_survivors", interrupted)
+    with pytest.raises(RuntimeError, match="killed in generation 2"):
+        run_pipeline(cfg)
+    assert not (cfg.outputs / "database.npz").exists(), "a failed run published outputs"
+    monkeypatch.setattr(pipeline_module, "select_survivors", real)
+    states = run_pipeline(cfg).states
+    gen1 = {k: v for k, v in states.items() if k.endswith("-1") or k.startswith("offspring-1-")}
+    assert gen1 and set(gen1.values()) == {"Cached"}, gen1
+    off2 = {k: v for k, v in states.items() if k.startswith("offspring-2-")}
+    assert off2 and set(off2.values()) == {"Cached"}, off2
+    assert states["select-survivors-2"] == "Completed"
+    assert states["export"] == "Completed"
+    assert_same_database(kept, cfg.outputs / "database.npz")
+
+
+def test_dask_local_cluster_gives_the_same_database(runs, tmp_path):
+    cfg0, *_, kept = runs
+    cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False, task_runner="dask")
+    res = run_pipeline(cfg, task_runner=make_task_runner("dask", workers=2))
+    assert set(res.states.values()) == {"Completed"}, "the Dask run must compute, not hit a cache"
+    assert_same_database(kept, res.files["database.npz"])
