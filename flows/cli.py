@@ -290,8 +290,8 @@ def _run(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from pcaimit.atomic_write import atomic_write_bytes
     from pcaimit.database import MotionDatabase
-    from pcaimit.database.storage import atomic_write_bytes
 
     if (args.change_at is None) != (args.new_target is None):
         raise UsageError("pcaimit generate: error: --change-at and --new-target go together")

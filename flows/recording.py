@@ -11,8 +11,6 @@ timeline. Files are written to a temporary name and renamed when the stream is c
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,6 +19,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
+from pcaimit.atomic_write import write_atomic_path
 from pcaimit.case_study import CaseStudyResult
 from pcaimit.case_study_report import random_targets
 from pcaimit.database import MotionDatabase
@@ -125,17 +124,13 @@ def _log_motion(
 
 
 def _save(path: Path, app_id: str, recording_id: str, write: object) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    def to_path(tmp: Path) -> None:
+        # the file footer is written when the stream closes, so close it before the rename
         with rr.RecordingStream(app_id, recording_id=recording_id) as rec:
             rec.save(tmp, default_blueprint=blueprint())
             write(rec)  # type: ignore[operator]
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    return path
+
+    return write_atomic_path(path, to_path)
 
 
 def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions: int = 3) -> Path:

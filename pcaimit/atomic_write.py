@@ -1,7 +1,8 @@
 """Atomic file writes: a reader sees the old file or the new one, never half of one.
 
 Every file pcaimit writes (databases, manifests, figures, tables) goes through
-:func:`write_atomic`: a temporary file in the same folder, ``fsync``, then ``os.replace``;
+:func:`write_atomic` (or :func:`write_atomic_path` for writers that need a file name): a
+temporary file in the same folder, ``fsync``, then ``os.replace``;
 on any error the temporary file is removed and the old file is left as it was.
 """
 
@@ -13,7 +14,36 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write_bytes", "write_atomic"]
+__all__ = ["atomic_write_bytes", "write_atomic", "write_atomic_path"]
+
+
+def write_atomic_path(path: Path, write: Callable[[Path], object]) -> Path:
+    """Write ``path`` by calling ``write(temporary_path)``, then rename it into place.
+
+    For writers that take a file name rather than a file object (e.g. Rerun's
+    ``RecordingStream.save``). The temporary file is in the same folder, flushed to disk
+    before the rename, and removed on any error.
+
+    Args:
+        path: the destination (its folder is created if needed).
+        write: writes the whole content to the path it is given.
+
+    Returns:
+        ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def write_atomic(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
@@ -26,19 +56,12 @@ def write_atomic(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
     Returns:
         ``path``.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
+
+    def to_path(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
             write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return write_atomic_path(path, to_path)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
