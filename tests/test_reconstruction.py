@@ -85,8 +85,6 @@ def test_exact_solve_meets_all_four_boundary_conditions_eq_2_6(demos):
     sv, gv = np.full(4, 0.05), np.full(4, -0.02)
     y = basis.generate(start, goal, sv, gv, lam=0, correction="none")
     assert bc_error(y, start, goal, sv, gv).max() < 1e-9
-    y2 = basis.generate(start, goal, sv, gv, solver="exact", correction="none")
-    np.testing.assert_array_equal(y, y2)
 
 
 def test_exact_solve_reproduces_a_demonstration_in_the_span(rng):
@@ -101,7 +99,7 @@ def test_ridge_matches_the_argmin_of_eq_2_8(demos):
     basis = MotionBasis.fit(demos, dt=DT, n_components=3)
     lam = 0.05
     P = basis.boundary_matrix()  # (n_dims, 4, 4)
-    op = basis.operator(lam, "none")
+    op = basis.operator(lam=lam, correction="none")
     d = np.random.default_rng(3).normal(size=(basis.n_dims, 4))
     for k in range(basis.n_dims):
         # lam is relative: lam_k = lam * trace(P^T P) / m (ridge_regression docstring)
@@ -208,7 +206,7 @@ def test_rank_deficient_basis_works_with_ridge_and_exact_reports_it(rng):
     with pytest.raises(SingularBoundaryError, match=r"dimension 0 is singular.*lam > 0"):
         basis.generate(start, goal, lam=0)
     with pytest.raises(ArithmeticError):  # the builtin it also is
-        basis.generate(start, goal, solver="exact")
+        basis.generate(start, goal, lam=0.0)
 
 
 # --------------------------------------------------------------------------- re-planning

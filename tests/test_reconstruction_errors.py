@@ -87,8 +87,8 @@ def test_bad_lam_and_options(basis):
         InvalidValueError, match="correction: expected one of hermite, linear, none"
     ):
         basis.generate(np.zeros(4), np.ones(4), correction="cubic")
-    with pytest.raises(InvalidValueError, match="ridge solver needs lam > 0"):
-        basis.generate(np.zeros(4), np.ones(4), lam=0, solver="ridge")
+    with pytest.raises(TypeError):  # lam and correction are keyword-only
+        basis.generate(np.zeros(4), np.ones(4), None, None, 1e-2)  # type: ignore[misc]
     with pytest.raises(InvalidValueError, match="start_vel: contains NaN"):
         basis.generate(np.zeros(4), np.ones(4), start_vel=[0, np.nan, 0, 0])
     with pytest.raises(InvalidValueError, match=r"n_components: expected 0..3"):

@@ -87,7 +87,7 @@ class PcaimitMethod:
         """
         basis = MotionBasis.fit(Y, dt=dt, n_components=self.n_components)
         if self.lam == "auto":
-            basis.select_lam(self.correction)  # the cross-validation counts as fitting
+            basis.select_lam(correction=self.correction)  # the cross-validation counts as fitting
         return _PcaimitGenerator(basis=basis, lam=self.lam, correction=self.correction)
 
 

@@ -22,6 +22,7 @@ from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.motion_basis import Lam
 from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
@@ -147,7 +148,7 @@ class MotionDatabase:
         target_xyz: ArrayLike,
         start: ArrayLike | None = None,
         q_E: float | None = None,
-        lam: float | str = 1e-2,
+        lam: Lam = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,
@@ -182,7 +183,7 @@ class MotionDatabase:
         t_c: float,
         new_target_xyz: ArrayLike,
         q_E: float | None = None,
-        lam: float | str = 1e-2,
+        lam: Lam = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,14 +26,31 @@ from pcaimit.errors import (
     TimeOutOfRangeError,
     TooFewDemonstrationsError,
 )
-from pcaimit.reconstruction.curve_fitting import CORRECTIONS
+from pcaimit.reconstruction.curve_fitting import CORRECTIONS, Correction
+from pcaimit.reconstruction.gaussian_conditioning import PriorConditioner
+from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
 from pcaimit.reconstruction.lambda_selection import LamSelection, select_lam
 from pcaimit.reconstruction.operators import GenerationOperator, boundary_matrix, build_operator
 from pcaimit.reconstruction.pca_basis import pca_per_dimension, prepare_demonstrations
+from pcaimit.reconstruction.prior_selection import (
+    Criterion,
+    PriorSelection,
+    SelectOn,
+    select_prior,
+)
 from pcaimit.reconstruction.replanning import SegmentGains
+from pcaimit.reconstruction.trajectory_distribution import TrajectoryDistribution
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["MotionBasis"]
+__all__ = ["Lam", "MotionBasis", "Prior"]
+
+#: The prior of a basis: ``"ridge"`` (Eq. 2.10, the thesis) or ``"gaussian"``
+#: (:mod:`~pcaimit.reconstruction.gaussian_prior`).
+Prior = Literal["ridge", "gaussian"]
+#: A ridge parameter (``0`` is the exact solve, Eq. 2.6) or ``"auto"`` (leave-one-out).
+Lam = float | Literal["auto"]
+#: ``lam`` of ``generate`` when none is given (ridge bases).
+DEFAULT_LAM = 1e-2
 
 
 def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -53,6 +70,9 @@ class MotionBasis:
         dt: grid period in [s]; the motion spans ``[0, (n_steps - 1) * dt]``.
         training: the demonstrations the basis was fitted on, shape
             ``(n_demos, n_steps, n_dims)``, or ``None`` (then ``lam="auto"`` is unavailable).
+        gaussian: the learned trajectory prior of a ``prior="gaussian"`` basis, else None.
+        prior_selection: the leave-one-out table behind ``gaussian.hyper`` when ``fit``
+            chose it, else None.
 
     Arrays are read-only. Construct with :meth:`fit`, or directly from stored arrays
     (the motion database does that).
@@ -66,6 +86,8 @@ class MotionBasis:
         dt: float,
         *,
         training: ArrayLike | None = None,
+        gaussian: GaussianPrior | None = None,
+        prior_selection: PriorSelection | None = None,
     ) -> None:
         sizes: dict[str, int] = {}
         self.mean = _readonly(check_array(mean, "mean", ("n_steps", "n_dims"), sizes=sizes))
@@ -92,6 +114,13 @@ class MotionBasis:
                 check_array(training, "training", (None, "n_steps", "n_dims"), sizes=sizes)
             )
         )
+        if gaussian is not None and gaussian.mean.shape != self.mean.shape:
+            raise ShapeError(
+                f"gaussian: prior of shape {gaussian.mean.shape}, basis {self.mean.shape}"
+            )
+        self.gaussian = gaussian
+        self.prior_selection = prior_selection
+        self._conditioner = None if gaussian is None else PriorConditioner(gaussian, self.dt)
         self._operators: dict[tuple[float, str, int], GenerationOperator] = {}
         self._by_arguments: dict[tuple[Any, ...], GenerationOperator] = {}
         self._segments_by_arguments: dict[tuple[Any, ...], SegmentGains] = {}
@@ -107,20 +136,33 @@ class MotionBasis:
         cls,
         Y: ArrayLike | Sequence[ArrayLike],
         dt: float | Sequence[float],
-        n_components: int = 3,
+        n_components: int | None = None,
         *,
+        prior: Prior = "ridge",
+        hyper: PriorHyperparameters | None = None,
+        select_on: SelectOn = "positions",
+        criterion: Criterion = "loo-weighted",
         n_steps: int | None = None,
         duration: float | None = None,
         smoothing: float | str | None = None,
     ) -> MotionBasis:
-        """Fit the per-dimension PCA basis of Eq. 2.2 to demonstrations.
+        """Fit the per-dimension PCA basis of Eq. 2.2 (and, optionally, a gaussian prior).
 
         Args:
             Y: ``(n_demos, n_steps, n_dims)`` on a common grid, or a list of
                 ``(n_frames_l, n_dims)`` demonstrations of different lengths and durations
                 (stretched to the mean duration and resampled, Eq. 3.1).
             dt: sampling period in [s] (one per demonstration for a list).
-            n_components: components per dimension (3 online, Eq. 2.2; 4 in Eq. 3.2).
+            n_components: components per dimension (3 online, Eq. 2.2; 4 in Eq. 3.2);
+                default ``min(3, n_demos)``.
+            prior: ``"ridge"`` (the thesis: ``generate`` solves Eq. 2.10) or
+                ``"gaussian"`` (:mod:`~pcaimit.reconstruction.gaussian_prior`: ``generate``
+                and :meth:`condition` use the posterior of a prior learned from ``Y``).
+            hyper: the gaussian prior's hyperparameters; default chosen by leave-one-out
+                over ``Y`` (:mod:`~pcaimit.reconstruction.prior_selection`; with only 2
+                demonstrations the defaults, ``criterion="fixed"``).
+            select_on: the boundary conditions the leave-one-out choice scores.
+            criterion: ``"loo-weighted"`` (default) or ``"loo-best"``.
             n_steps, duration: grid of the time normalisation, e.g. 201 and 4 s.
             smoothing: ``None``, ``"gcv"`` or a smoothing-spline parameter.
 
@@ -129,18 +171,40 @@ class MotionBasis:
             DegenerateDataError: a dimension with no variance across demonstrations.
             ShapeError, InvalidValueError: malformed or non-finite input.
         """
-        if not isinstance(n_components, int | np.integer) or n_components < 1:
+        if prior not in ("ridge", "gaussian"):
+            raise InvalidValueError(f"prior: expected 'ridge' or 'gaussian', got {prior!r}")
+        if n_components is not None and (
+            not isinstance(n_components, int | np.integer) or n_components < 1
+        ):
             raise InvalidValueError(f"n_components: expected an integer >= 1, got {n_components!r}")
         data, step = prepare_demonstrations(
             Y, dt, n_steps=n_steps, duration=duration, smoothing=smoothing
         )
-        if data.shape[0] < n_components:
+        n_used = min(3, data.shape[0]) if n_components is None else int(n_components)
+        if data.shape[0] < n_used:
             raise TooFewDemonstrationsError(
-                f"Y: {data.shape[0]} demonstrations cannot give {n_components} principal "
+                f"Y: {data.shape[0]} demonstrations cannot give {n_used} principal "
                 f"components; pass n_components <= {data.shape[0]} or add demonstrations"
             )
-        fit = pca_per_dimension(data, int(n_components))
-        return cls(fit.mean, fit.components, fit.explained_variance_ratio, step, training=data)
+        fit = pca_per_dimension(data, n_used)
+        gaussian = None
+        selection = None
+        if prior == "gaussian":
+            if hyper is None and data.shape[0] >= 3:
+                selection = select_prior(data, step, select_on=select_on, criterion=criterion)
+                hyper = selection.hyper
+            elif hyper is None:
+                hyper = PriorHyperparameters(criterion="fixed")
+            gaussian = GaussianPrior.from_demonstrations(data, hyper)
+        return cls(
+            fit.mean,
+            fit.components,
+            fit.explained_variance_ratio,
+            step,
+            training=data,
+            gaussian=gaussian,
+            prior_selection=selection,
+        )
 
     # ------------------------------------------------------------------ properties
     @property
@@ -168,23 +232,28 @@ class MotionBasis:
         """Time stamps in [s], shape ``(n_steps,)``."""
         return np.arange(self.n_steps, dtype=np.float64) * self.dt
 
+    @property
+    def prior(self) -> Prior:
+        """``"gaussian"`` if the basis carries a learned prior, else ``"ridge"``."""
+        return "ridge" if self.gaussian is None else "gaussian"
+
     def __repr__(self) -> str:
         return (
             f"MotionBasis(n_steps={self.n_steps}, n_dims={self.n_dims}, "
-            f"n_components={self.n_components}, dt={self.dt:g})"
+            f"n_components={self.n_components}, dt={self.dt:g}, prior={self.prior!r})"
         )
 
     # ------------------------------------------------------------------ solver set-up
     def select_lam(
-        self, correction: str = "linear", *, zero_velocity: bool = False
+        self, *, correction: Correction = "linear", zero_velocity: bool = False
     ) -> LamSelection:
         """Leave-one-out choice of ``lam`` and the number of components (cached).
 
-        ``generate(..., lam="auto")`` uses ``select_lam(correction)``, which scores the
-        held-out demonstrations with their own velocities; pass ``zero_velocity=True``
-        and use the result's ``lam`` and ``n_used`` explicitly to tune for rest-to-rest
-        motions. The first call costs a few tens of ms (one PCA per fold); see
-        :mod:`pcaimit.reconstruction.lambda_selection`.
+        ``generate(..., lam="auto")`` uses ``select_lam(correction=correction)``, which
+        scores the held-out demonstrations with their own velocities; pass
+        ``zero_velocity=True`` and use the result's ``lam`` and ``n_used`` explicitly to
+        tune for rest-to-rest motions. The first call costs a few tens of ms (one PCA per
+        fold); see :mod:`pcaimit.reconstruction.lambda_selection`.
         """
         key = (correction, zero_velocity)
         if key not in self._auto:
@@ -201,9 +270,7 @@ class MotionBasis:
             )
         return self._auto[key]
 
-    def _resolve(
-        self, lam: Any, correction: str, solver: str | None, n_components: int | None
-    ) -> tuple[float, int]:
+    def _resolve(self, lam: Any, correction: str, n_components: int | None) -> tuple[float, int]:
         if correction not in CORRECTIONS:
             raise InvalidValueError(
                 f"correction: expected one of {', '.join(CORRECTIONS)}, got {correction!r}"
@@ -213,14 +280,10 @@ class MotionBasis:
             raise InvalidValueError(
                 f"n_components: expected 0..{self.n_components}, got {n_components!r}"
             )
-        if solver == "exact":
-            return 0.0, n_used
-        if solver not in (None, "ridge"):
-            raise InvalidValueError(f"solver: expected 'exact' or 'ridge', got {solver!r}")
         if isinstance(lam, str):
             if lam != "auto":
                 raise InvalidValueError(f"lam: expected a number >= 0 or 'auto', got {lam!r}")
-            sel = self.select_lam(correction)
+            sel = self.select_lam(correction=correction)  # type: ignore[arg-type]
             return sel.lam, min(sel.n_used, n_used) if n_components is not None else sel.n_used
         try:
             value = float(lam)
@@ -228,26 +291,24 @@ class MotionBasis:
             raise InvalidValueError(f"lam: expected a number >= 0 or 'auto', got {lam!r}") from None
         if not np.isfinite(value) or value < 0.0:
             raise InvalidValueError(f"lam: expected a finite number >= 0 or 'auto', got {lam!r}")
-        if solver == "ridge" and value == 0.0:
-            raise InvalidValueError(
-                "lam: the ridge solver needs lam > 0 (lam=0 is the exact solve)"
-            )
         return value, n_used
 
     def operator(
         self,
-        lam: Any = 1e-2,
-        correction: str = "linear",
         *,
-        solver: str | None = None,
+        lam: Lam = DEFAULT_LAM,
+        correction: Correction = "linear",
         n_components: int | None = None,
     ) -> GenerationOperator:
-        """The precomputed affine generation map for these settings (cached per basis)."""
+        """The precomputed affine generation map of the ridge solve (cached per basis).
+
+        ``lam=0`` is the exact solve (Eq. 2.6/2.7), ``lam > 0`` ridge (Eq. 2.10).
+        """
         try:
-            return self._by_arguments[(lam, correction, solver, n_components)]
+            return self._by_arguments[(lam, correction, n_components)]
         except (KeyError, TypeError):
             pass
-        key_lam, n_used = self._resolve(lam, correction, solver, n_components)
+        key_lam, n_used = self._resolve(lam, correction, n_components)
         key = (key_lam, correction, n_used)
         op = self._operators.get(key)
         if op is None:
@@ -262,20 +323,18 @@ class MotionBasis:
             )
             self._operators[key] = op
         try:
-            self._by_arguments[(lam, correction, solver, n_components)] = op
+            self._by_arguments[(lam, correction, n_components)] = op
         except TypeError:
             pass  # unhashable lam: resolved every call
         return op
 
-    def _segment_gains(
-        self, lam: Any, correction: str, solver: str | None, n_components: int | None
-    ) -> SegmentGains:
+    def _segment_gains(self, lam: Any, correction: str, n_components: int | None) -> SegmentGains:
         """Re-planning gains for every change time (cached, see ``replanning``)."""
         try:
-            return self._segments_by_arguments[(lam, correction, solver, n_components)]
+            return self._segments_by_arguments[(lam, correction, n_components)]
         except (KeyError, TypeError):
             pass
-        key_lam, n_used = self._resolve(lam, correction, solver, n_components)
+        key_lam, n_used = self._resolve(lam, correction, n_components)
         gains = self._segments.get((key_lam, correction, n_used))
         if gains is None:
             gains = SegmentGains.build(
@@ -288,10 +347,25 @@ class MotionBasis:
             )
             self._segments[(key_lam, correction, n_used)] = gains
         try:
-            self._segments_by_arguments[(lam, correction, solver, n_components)] = gains
+            self._segments_by_arguments[(lam, correction, n_components)] = gains
         except TypeError:
             pass
         return gains
+
+    def _ridge_settings(
+        self, lam: Lam | None, correction: Correction | None, default: Correction
+    ) -> tuple[Lam, Correction]:
+        """``lam`` and ``correction`` of a ridge call; on a gaussian basis they must be None."""
+        if self._conditioner is not None:
+            for name, value in (("lam", lam), ("correction", correction)):
+                if value is not None:
+                    raise InvalidValueError(
+                        f"{name}: a gaussian basis conditions its prior exactly and has no "
+                        f"{name}; got {value!r} (fit with prior='ridge' to use it)"
+                    )
+        return (DEFAULT_LAM if lam is None else lam), (
+            default if correction is None else correction
+        )
 
     def boundary_matrix(self, n_components: int | None = None) -> NDArray[np.float64]:
         """``P`` of Eq. 2.6, shape ``(n_dims, 4, n_used + 1)`` (scaled velocity rows)."""
@@ -330,39 +404,83 @@ class MotionBasis:
             raise InvalidValueError(f"{names[row]}: contains NaN or inf: {d[row]}")
         return d
 
+    def condition(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+        via: Sequence[Sequence[Any]] = (),
+        tol: float = 0.0,
+    ) -> TrajectoryDistribution:
+        """The posterior over motions given conditions (gaussian basis only).
+
+        ``None`` means "not constrained" (unlike :meth:`generate`, where a ``None``
+        velocity means at rest). Formulas: :mod:`~pcaimit.reconstruction.trajectory_distribution`.
+
+        Args:
+            start, goal: positions at ``t = 0`` and ``t = T``, shape ``(n_dims,)``.
+            start_vel, goal_vel: velocities there in [unit / s], shape ``(n_dims,)``.
+            via: ``(t, position)`` or ``(t, position, velocity)`` items, ``t`` in [s] in
+                ``[0, T]``, position ``(n_dims,)``, velocity ``(n_dims,)`` in [unit / s].
+            tol: standard deviation of the position conditions in [unit] (velocities:
+                ``tol / T``); 0 makes them exact.
+
+        Returns:
+            :class:`~pcaimit.reconstruction.trajectory_distribution.TrajectoryDistribution`
+            with ``mean``/``std`` ``(n_steps, n_dims)``, ``cov()`` and ``sample(n, rng)``.
+
+        Raises:
+            InvalidValueError: a ridge basis (no prior), NaN, ``tol < 0``, or two exact
+                conditions of the same kind at the same time.
+            TimeOutOfRangeError: a via time outside ``[0, T]``.
+            SingularBoundaryError: more or more dependent exact conditions than the prior
+                can meet.
+        """
+        if self._conditioner is None:
+            raise InvalidValueError(
+                "condition: this basis has no gaussian prior; fit it with prior='gaussian'"
+            )
+        return self._conditioner.condition(start, goal, start_vel, goal_vel, via, tol)
+
     def generate(
         self,
         start: ArrayLike,
         goal: ArrayLike,
         start_vel: ArrayLike | None = None,
         goal_vel: ArrayLike | None = None,
-        lam: float | str = 1e-2,
-        correction: str = "linear",
         *,
-        solver: str | None = None,
+        lam: Lam | None = None,
+        correction: Correction | None = None,
         n_components: int | None = None,
     ) -> NDArray[np.float64]:
         """Reconstruct a motion from its boundary conditions (Eq. 2.10-2.12).
+
+        On a gaussian basis this is ``condition(start, goal, start_vel or 0, goal_vel or
+        0).mean``: every boundary condition exact, from gains built once.
 
         Args:
             start, goal: positions at ``t0`` and ``tf``, shape ``(n_dims,)``, in the units
                 of the data ([m], [rad]).
             start_vel, goal_vel: velocities in [unit / s], shape ``(n_dims,)``; ``None``
                 means at rest.
-            lam: ``> 0`` ridge (Eq. 2.10; relative to the scale of ``P``, see
-                :mod:`~pcaimit.reconstruction.ridge_regression`), ``0`` exact (Eq. 2.6),
-                ``"auto"`` leave-one-out cross-validation.
-            correction: ``"linear"`` (Eq. 2.12: positions exact), ``"hermite"``
-                (positions and velocities exact) or ``"none"`` (Eq. 2.11).
-            solver: ``"exact"`` forces the exact solve; ``"ridge"`` requires ``lam > 0``.
-            n_components: use only the leading components (default: all stored;
-                ``0`` gives the mean plus the correction, the baseline).
+            lam: ridge basis only. ``> 0`` ridge (Eq. 2.10; relative to the scale of
+                ``P``, see :mod:`~pcaimit.reconstruction.ridge_regression`), ``0`` exact
+                (Eq. 2.6), ``"auto"`` leave-one-out cross-validation; default 1e-2.
+            correction: ridge basis only. ``"linear"`` (default; Eq. 2.12: positions
+                exact), ``"hermite"`` (positions and velocities exact) or ``"none"``
+                (Eq. 2.11).
+            n_components: ridge basis only: use only the leading components (default:
+                all stored; ``0`` gives the mean plus the correction, the baseline).
 
         Returns:
             shape ``(n_steps, n_dims)``.
         """
-        op = self.operator(lam, correction, solver=solver, n_components=n_components)
+        lam_v, corr = self._ridge_settings(lam, correction, "linear")
         d = self._boundary_rows(start, goal, start_vel, goal_vel)
+        if self._conditioner is not None:
+            return self._conditioner.mean_from_rows(d)
+        op = self.operator(lam=lam_v, correction=corr, n_components=n_components)
         d -= op.raw_b_mean
         return (self._mean_flat + d.reshape(-1) @ op.raw_block).reshape(self.n_steps, self.n_dims)
 
@@ -372,10 +490,9 @@ class MotionBasis:
         goals: ArrayLike,
         start_vels: ArrayLike | None = None,
         goal_vels: ArrayLike | None = None,
-        lam: float | str = 1e-2,
-        correction: str = "linear",
         *,
-        solver: str | None = None,
+        lam: Lam | None = None,
+        correction: Correction | None = None,
         n_components: int | None = None,
     ) -> NDArray[np.float64]:
         """:meth:`generate` for many targets at once.
@@ -387,7 +504,7 @@ class MotionBasis:
         Returns:
             shape ``(n_targets, n_steps, n_dims)``.
         """
-        op = self.operator(lam, correction, solver=solver, n_components=n_components)
+        lam_v, corr = self._ridge_settings(lam, correction, "linear")
         sizes = {"n_dims": self.n_dims}
         s = check_array(starts, "starts", ("n_targets", "n_dims"), sizes=sizes)
         g = check_array(goals, "goals", ("n_targets", "n_dims"), sizes=sizes)
@@ -400,6 +517,9 @@ class MotionBasis:
                 d[:, col] = 0.0
             else:
                 d[:, col] = check_array(vel, name, ("n_targets", "n_dims"), sizes=sizes)
+        if self._conditioner is not None:
+            return self._conditioner.mean_batch(d)
+        op = self.operator(lam=lam_v, correction=corr, n_components=n_components)
         d -= op.raw_b_mean
         out = d.reshape(n, -1) @ op.raw_block
         out += self._mean_flat
@@ -411,10 +531,9 @@ class MotionBasis:
         t_c: float,
         new_goal: ArrayLike,
         new_goal_vel: ArrayLike | None = None,
-        lam: float | str = 1e-2,
-        correction: str = "hermite",
         *,
-        solver: str | None = None,
+        lam: Lam | None = None,
+        correction: Correction | None = None,
         n_components: int | None = None,
     ) -> NDArray[np.float64]:
         """Continue a motion towards a new goal from ``t_c`` (Eq. 2.13).
@@ -425,17 +544,22 @@ class MotionBasis:
         sample ``c``; ``y[:c + 1]`` is returned unchanged. With the default
         ``correction="hermite"`` the position and the velocity (of
         :mod:`pcaimit.derivative`) at ``t_c`` are continuous; ``"linear"`` (the thesis's
-        Eq. 2.12) keeps only the position continuous.
+        Eq. 2.12) keeps only the position continuous. On a gaussian basis the prior is
+        conditioned on ``y(0)``, ``y'(0)``, ``y`` at samples ``c - 1`` and ``c``, ``y'(t_c)``
+        and the new goal and its velocity (so the velocity at ``t_c`` is continuous).
 
         Args:
             y: the motion being executed, shape ``(n_steps, n_dims)``.
             t_c: time of the change in [s], ``dt <= t_c <= tf - 3 dt``.
             new_goal: shape ``(n_dims,)``.
             new_goal_vel: shape ``(n_dims,)`` in [unit / s], or None (at rest).
+            lam, correction, n_components: ridge basis only, as in :meth:`generate`
+                (default correction ``"hermite"``).
 
         Returns:
             shape ``(n_steps, n_dims)``.
         """
+        lam_v, corr = self._ridge_settings(lam, correction, "hermite")
         traj = np.asarray(y, dtype=np.float64)
         if traj.shape != (self.n_steps, self.n_dims):
             raise ShapeError(f"y: expected shape ({self.n_steps}, {self.n_dims}), got {traj.shape}")
@@ -450,8 +574,6 @@ class MotionBasis:
                 f"[{self.dt:g}, {(self.n_steps - 4) * self.dt:g}] s (motion spans "
                 f"0..{self.duration:g} s)"
             )
-        gains = self._segment_gains(lam, correction, solver, n_components)
-        block, b_mean = gains.raw_layout(c, np.asarray(self.components), self.dt)
         # NaN or inf around t_c shows in y(t_c) or in the velocity (from y[c - 1], y[c + 1])
         d = self._boundary_rows(
             traj[c],
@@ -460,8 +582,19 @@ class MotionBasis:
             new_goal_vel,
             names=("y(t_c)", "new_goal", "y'(t_c)", "new_goal_vel"),
         )
-        d -= b_mean
         out = traj.copy()
-        out[c:] = self.mean[c:] + (d.reshape(-1) @ block).reshape(-1, self.n_dims)
+        if self._conditioner is not None:
+            vias: list[tuple[float, Any] | tuple[float, Any, Any]] = [(c * self.dt, d[0], d[2])]
+            if c >= 2:
+                vias.insert(0, ((c - 1) * self.dt, traj[c - 1]))
+            # the start velocity involves samples 0..2: implied by the positions if c <= 2
+            v0 = velocity_at(traj, 0, self.dt) if c >= 3 else None
+            post = self._conditioner.condition(traj[0], d[1], v0, d[3], vias, 0.0)
+            out[c:] = post.mean[c:]
+        else:
+            gains = self._segment_gains(lam_v, corr, n_components)
+            block, b_mean = gains.raw_layout(c, np.asarray(self.components), self.dt)
+            d -= b_mean
+            out[c:] = self.mean[c:] + (d.reshape(-1) @ block).reshape(-1, self.n_dims)
         out[c] = traj[c]  # exact already up to rounding; keep y bit-identical up to t_c
         return out

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,7 +32,7 @@ from pcaimit.errors import (
 from pcaimit.time_normalisation import normalise_time, smooth
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["PcaFit", "pca_per_dimension", "prepare_demonstrations"]
+__all__ = ["PcaFit", "PreparedDemonstrations", "pca_per_dimension", "prepare_demonstrations"]
 
 #: Relative threshold under which a singular value counts as zero.
 _ZERO_SINGULAR = 1e-10
@@ -91,6 +92,18 @@ def pca_per_dimension(Y: NDArray[np.float64], n_components: int) -> PcaFit:
     return PcaFit(mean=mean, components=components, explained_variance_ratio=ratio)
 
 
+class PreparedDemonstrations(NamedTuple):
+    """Demonstrations on one grid.
+
+    Attributes:
+        Y: shape ``(n_demos, n_steps, n_dims)``, float64.
+        dt: grid period in [s].
+    """
+
+    Y: NDArray[np.float64]
+    dt: float
+
+
 def prepare_demonstrations(
     Y: ArrayLike | Sequence[ArrayLike],
     dt: float | Sequence[float],
@@ -98,7 +111,7 @@ def prepare_demonstrations(
     n_steps: int | None = None,
     duration: float | None = None,
     smoothing: float | str | None = None,
-) -> tuple[NDArray[np.float64], float]:
+) -> PreparedDemonstrations:
     """Validate demonstrations and bring them onto one time grid.
 
     Args:
@@ -112,7 +125,7 @@ def prepare_demonstrations(
             chosen by generalised cross-validation) or a float smoothing parameter.
 
     Returns:
-        ``(Y, dt)`` with ``Y`` float64 of shape ``(n_demos, n_steps, n_dims)``.
+        :class:`PreparedDemonstrations` ``(Y, dt)``.
     """
     if isinstance(Y, np.ndarray) and Y.ndim == 3 and n_steps is None and duration is None:
         arr = check_array(Y, "Y", ("n_demos", "n_steps", "n_dims"))
@@ -141,4 +154,4 @@ def prepare_demonstrations(
         )
     if out.shape[1] < 4:
         raise ShapeError(f"Y: need at least 4 time steps per demonstration, got {out.shape[1]}")
-    return out, step
+    return PreparedDemonstrations(out, step)

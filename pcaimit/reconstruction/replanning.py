@@ -11,6 +11,7 @@ gains, the boundary values of the restricted mean -- is computed for *all* ``c``
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +21,19 @@ from pcaimit.reconstruction.boundary_conditions import offset_column
 from pcaimit.reconstruction.curve_fitting import correction_operator
 from pcaimit.reconstruction.ridge_regression import exact_gain, ridge_gain
 
-__all__ = ["SegmentGains", "segment_boundary_values"]
+__all__ = ["SegmentGains", "SegmentLayout", "segment_boundary_values"]
+
+
+class SegmentLayout(NamedTuple):
+    """The re-planning map of one change sample ``c`` for unscaled boundary values.
+
+    Attributes:
+        raw_block: shape ``(4 n_dims, n_seg n_dims)``.
+        raw_b_mean: shape ``(4, n_dims)``: rows ``[x_c, x_f, v_c, v_f]`` of the mean.
+    """
+
+    raw_block: NDArray[np.float64]
+    raw_b_mean: NDArray[np.float64]
 
 
 def segment_boundary_values(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -66,9 +79,7 @@ class SegmentGains:
     correction: str
     _corrections: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
     _operators: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
-    _raw: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = field(
-        default_factory=dict, repr=False
-    )
+    _raw: dict[int, SegmentLayout] = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(
@@ -132,15 +143,14 @@ class SegmentGains:
             self._operators[c] = A
         return A
 
-    def raw_layout(
-        self, c: int, components: NDArray[np.float64], dt: float
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def raw_layout(self, c: int, components: NDArray[np.float64], dt: float) -> SegmentLayout:
         """``A_c`` laid out for unscaled boundary values, as ``GenerationOperator.raw_block``.
 
         Returns:
-            ``(raw_block, raw_b_mean)``: shapes ``(4 n_dims, n_seg n_dims)`` and
-            ``(4, n_dims)``; the segment is ``mean[c:] + ((b_raw - raw_b_mean).ravel() @
-            raw_block).reshape(n_seg, n_dims)`` with ``b_raw`` rows ``[x_c, x_f, v_c, v_f]``.
+            :class:`SegmentLayout` ``(raw_block, raw_b_mean)``: shapes
+            ``(4 n_dims, n_seg n_dims)`` and ``(4, n_dims)``; the segment is
+            ``mean[c:] + ((b_raw - raw_b_mean).ravel() @ raw_block).reshape(n_seg, n_dims)``
+            with ``b_raw`` rows ``[x_c, x_f, v_c, v_f]``.
         """
         cached = self._raw.get(c)
         if cached is None:
@@ -155,7 +165,7 @@ class SegmentGains:
             b_mean = np.ascontiguousarray(self.b_mean[c].T / unscale[:, None])
             for arr in (block, b_mean):
                 arr.setflags(write=False)
-            cached = self._raw[c] = (block, b_mean)
+            cached = self._raw[c] = SegmentLayout(block, b_mean)
         return cached
 
     def continue_from(
