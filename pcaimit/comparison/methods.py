@@ -1,9 +1,11 @@
 """One small interface over every method of the comparison, and pcaimit's own entries.
 
 A *method* is a frozen settings object with a ``label`` and ``fit(Y, dt)``; fitting
-returns a *generator* whose ``generate(start, goal)`` gives one motion on the
-demonstrations' time grid. Velocities at both ends are zero for every method (the
-thesis's rest-to-rest setting; DMP and ProMP as used here have no way to take others).
+returns a *generator* whose ``generate(start, goal, start_vel, goal_vel)`` gives one
+motion on the demonstrations' time grid. ``None`` velocities are the method's own
+default: at rest for the thesis's ridge solve (its only option) and for DMP, free for the
+gaussian prior (only the positions are conditioned). Methods that cannot take a velocity
+(ProMP as wrapped here, GMR, the mean + Eq. 2.12 baseline) ignore it.
 
 The peers (DMP, ProMP, GMR) live in :mod:`pcaimit.comparison.peers`; this module holds
 pcaimit's :class:`~pcaimit.MotionBasis` (:class:`PcaimitMethod`) and the baseline of the
@@ -19,9 +21,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.prior_selection import SelectOn
+from pcaimit.reconstruction.trajectory_distribution import TrajectoryDistribution
 from pcaimit.validation import check_array
 
 __all__ = [
+    "GaussianGenerator",
+    "GaussianMethod",
     "Generator",
     "MeanLinearMethod",
     "Method",
@@ -32,8 +38,15 @@ __all__ = [
 class Generator(Protocol):
     """A fitted method: motions on the training grid from a start and a goal."""
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
-        """One motion from ``start`` to ``goal`` (each ``(n_dims,)`` in [m]).
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """One motion from ``start`` to ``goal`` (each ``(n_dims,)`` in [m]), optionally
+        with end velocities in [m/s].
 
         Returns:
             shape ``(n_steps, n_dims)`` in [m], sampled every ``dt`` of the fit.
@@ -97,9 +110,68 @@ class _PcaimitGenerator:
     lam: float | Literal["auto"]
     correction: Literal["linear", "hermite", "none"]
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
-        y = self.basis.generate(start, goal, lam=self.lam, correction=self.correction)
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        y = self.basis.generate(
+            start, goal, start_vel, goal_vel, lam=self.lam, correction=self.correction
+        )
         return np.asarray(y, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class GaussianMethod:
+    """pcaimit's gaussian prior (:mod:`pcaimit.reconstruction.gaussian_prior`), conditioned
+    exactly on the given positions (and velocities, when given).
+
+    Attributes:
+        select_on: the conditions the leave-one-out choice of the hyperparameters scores
+            (match it to the protocol).
+        name: label.
+    """
+
+    select_on: SelectOn = "positions"
+    name: str = "pcaimit gaussian"
+
+    @property
+    def label(self) -> str:
+        """The ``name``."""
+        return self.name
+
+    def fit(self, Y: NDArray[np.float64], dt: float) -> GaussianGenerator:
+        """Fit the basis with ``prior="gaussian"`` (hyperparameters by leave-one-out)."""
+        basis = MotionBasis.fit(Y, dt=dt, prior="gaussian", select_on=self.select_on)
+        return GaussianGenerator(basis=basis)
+
+
+@dataclass(frozen=True)
+class GaussianGenerator:
+    """A fitted :class:`GaussianMethod`; ``None`` velocities are not constrained."""
+
+    basis: MotionBasis
+
+    def distribution(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> TrajectoryDistribution:
+        """The posterior (mean, std, samples) given the conditions."""
+        return self.basis.condition(start, goal, start_vel, goal_vel)
+
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        return np.asarray(self.distribution(start, goal, start_vel, goal_vel).mean)
 
 
 @dataclass(frozen=True)
@@ -129,7 +201,13 @@ class MeanLinearMethod:
 class _MeanLinearGenerator:
     mean: NDArray[np.float64]
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
         s = np.linspace(0.0, 1.0, self.mean.shape[0])[:, None]
         alpha = np.asarray(start, dtype=np.float64) - self.mean[0]  # Eq. 2.12
         beta = np.asarray(goal, dtype=np.float64) - self.mean[-1] - alpha

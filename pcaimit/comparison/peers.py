@@ -95,9 +95,20 @@ class _DmpGenerator:
     dmp: Any
     n_steps: int
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        n_dims = np.shape(start)[0]
+        zero = np.zeros(n_dims)
         self.dmp.configure(
-            start_y=np.asarray(start, dtype=np.float64), goal_y=np.asarray(goal, dtype=np.float64)
+            start_y=np.asarray(start, dtype=np.float64),
+            goal_y=np.asarray(goal, dtype=np.float64),
+            start_yd=zero if start_vel is None else np.asarray(start_vel, dtype=np.float64),
+            goal_yd=zero if goal_vel is None else np.asarray(goal_vel, dtype=np.float64),
         )
         _, y = self.dmp.open_loop()
         # open_loop samples np.arange(0, T + dt, dt): n_steps or n_steps + 1 samples
@@ -142,12 +153,22 @@ class _PrompGenerator:
     promp: Any
     s: NDArray[np.float64]
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
-        cond = self.promp.condition_position(
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """Conditioned on the positions only (the wrapped ProMP has no velocity conditioning)."""
+        return np.asarray(self.conditioned(start, goal).mean_trajectory(self.s.copy()))
+
+    def conditioned(self, start: ArrayLike, goal: ArrayLike) -> Any:
+        """The ProMP conditioned on ``start`` at ``t = 0`` and ``goal`` at ``t = T``."""
+        return self.promp.condition_position(
             np.asarray(start, dtype=np.float64), t=0.0, t_max=1.0
         ).condition_position(np.asarray(goal, dtype=np.float64), t=1.0, t_max=1.0)
-        # mean_trajectory divides its time argument in place: pass a copy
-        return np.asarray(cond.mean_trajectory(self.s.copy()), dtype=np.float64)
+        # (mean_trajectory divides its time argument in place: callers pass a copy)
 
 
 @dataclass(frozen=True)
@@ -191,8 +212,14 @@ class _GmrGenerator:
     gmm: Any
     t: NDArray[np.float64]
 
-    def generate(self, start: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]:
-        """The regression of position on time; ``start`` and ``goal`` are not used."""
+    def generate(
+        self,
+        start: ArrayLike,
+        goal: ArrayLike,
+        start_vel: ArrayLike | None = None,
+        goal_vel: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """The regression of position on time; the conditions are not used."""
         return np.asarray(self.gmm.predict([0], self.t), dtype=np.float64)
 
 
