@@ -5,7 +5,14 @@ region's closed box (a target on a shared face or corner belongs to every region
 it) give the cluster's mean trajectory and principal components (Eq. 2.2). Only those are
 stored, plus, for choosing the elbow elevation angle of a new target, the final positions
 of the cluster's primitives. Regions with fewer than ``min_members`` primitives get no
-cluster.
+cluster. With ``prior="gaussian"`` each cluster also carries the gaussian trajectory prior
+of its primitives (:mod:`pcaimit.reconstruction.gaussian_prior`).
+
+The elbow elevation angle of a new target (:func:`choose_q_E`) follows the rule the
+evolution uses for a condition set (``pcaimit.evolution.generation.condition_set_q_E``):
+the ``1/d``-weighted circular mean of the final ``q_E`` of the cluster's primitives, then,
+if the arm cannot reach the target with it, the nearest feasible value on the 5-degree
+grid of the condition sets (:func:`snap_q_E`).
 """
 
 from __future__ import annotations
@@ -16,9 +23,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.motion_basis import Prior
+from pcaimit.robot.arm import Arm
+from pcaimit.workspace.condition_sets import Q_E_GRID
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["Cluster", "build_clusters", "choose_q_E"]
+__all__ = ["Cluster", "build_clusters", "choose_q_E", "snap_q_E"]
 
 
 @dataclass(frozen=True)
@@ -38,18 +48,42 @@ class Cluster:
 
 
 def choose_q_E(targets: NDArray[np.float64], xyz: NDArray[np.float64]) -> float:
-    """Elbow elevation angle for a new target: inverse-distance-weighted circular mean of
-    the cluster's final ``q_E`` (the rule the evolution uses for condition sets).
+    """Elbow elevation angle for a new target: the ``1/d``-weighted circular mean of the
+    cluster's final ``q_E``, the evolution's rule for condition sets.
 
     Args:
         targets: shape ``(n, 4)``.
         xyz: the new target, shape ``(3,)`` in [m].
+
+    Returns:
+        ``q_E`` in [rad]; a primitive ending at the target itself decides alone.
     """
     d = np.linalg.norm(targets[:, :3] - xyz, axis=1)
     if np.any(d < 1e-9):
         return float(targets[int(np.argmin(d)), 3])
-    w = 1.0 / d**2
+    w = 1.0 / d
     return float(np.arctan2(w @ np.sin(targets[:, 3]), w @ np.cos(targets[:, 3])))
+
+
+def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
+    """``q_E`` if the arm reaches ``[xyz, q_E]``, else the nearest (on the circle) value of
+    the condition sets' grid that it reaches; ``q_E`` unchanged if none does (the motion
+    is then reported infeasible).
+
+    Args:
+        arm: the robot.
+        xyz: target, shape ``(3,)`` in [m].
+        q_E: proposed elbow elevation angle in [rad].
+    """
+    if bool(arm.reachable(np.append(xyz, q_E))):
+        return q_E
+    grid = np.asarray(Q_E_GRID)
+    p = np.column_stack([np.broadcast_to(xyz, (grid.size, 3)), grid])
+    ok = arm.reachable(p, continuous=False)
+    if not ok.any():
+        return q_E
+    diff = np.abs(np.angle(np.exp(1j * (grid[ok] - q_E))))
+    return float(grid[ok][int(np.argmin(diff))])
 
 
 def build_clusters(
@@ -59,6 +93,7 @@ def build_clusters(
     *,
     n_stored: int = 5,
     min_members: int = 2,
+    prior: Prior = "ridge",
 ) -> tuple[Cluster, ...]:
     """Cluster primitives by region and fit each cluster's basis.
 
@@ -69,6 +104,8 @@ def build_clusters(
         n_stored: components stored per dimension (at most ``members``; 3 are used
             online, the rest are kept with their explained variance).
         min_members: regions with fewer primitives get no cluster.
+        prior: ``"gaussian"`` also fits each cluster's gaussian prior (hyperparameters
+            by leave-one-out on start/goal positions and velocities, the online conditions).
 
     Returns:
         clusters in region order.
@@ -84,7 +121,13 @@ def build_clusters(
         if len(idx) < min_members:
             continue
         Y = trajectories[idx]
-        basis = MotionBasis.fit(Y, dt=dt, n_components=min(n_stored, len(idx)))
+        basis = MotionBasis.fit(
+            Y,
+            dt=dt,
+            n_components=min(n_stored, len(idx)),
+            prior=prior,
+            select_on="positions+velocities",
+        )
         stored = np.array(targets[idx])
         stored.setflags(write=False)
         clusters.append(Cluster(region=region, basis=basis, targets=stored))

@@ -1,10 +1,14 @@
 """The clustered motion database and online generation (Chapters 3.3 and 4).
 
 ``MotionDatabase.generate(target)`` finds the target's region, chooses ``q_E`` from the
-cluster, reconstructs ``p(t)`` with the cluster's basis (Eq. 2.10-2.12: ridge solve and
-linear curve fitting, so start and target are met exactly) and converts it to joint angles
-with the arm's inverse kinematics. Frames the arm cannot reach are reported in the result
-(``feasible``, ``unreachable_frames``, NaN rows of ``q``), not hidden.
+cluster (the evolution's rule, snapped to a reachable value: :func:`choose_q_E`,
+:func:`snap_q_E`), reconstructs ``p(t)`` with the cluster's basis as
+:class:`~pcaimit.database.online_settings.OnlineSettings` say (ridge: Eq. 2.10-2.12 with
+the leading 3 components and linear curve fitting; or the gaussian prior conditioned on
+start, target and zero end velocities; start and target are met exactly either way) and
+converts it to joint angles with the arm's inverse kinematics. Frames the arm cannot
+reach are reported in the result (``feasible``, ``unreachable_frames``, NaN rows of
+``q``), not hidden.
 """
 
 from __future__ import annotations
@@ -18,11 +22,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
-from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
+from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E, snap_q_E
+from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
-from pcaimit.reconstruction.motion_basis import Lam
+from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
 from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
@@ -65,6 +70,7 @@ class MotionDatabase:
         dt: sampling period in [s].
         arm: the robot for inverse kinematics and torque cost.
         metadata: free-form provenance (configuration, robot, counts), JSON-serialisable.
+        online: how motions are generated (recorded in the manifest).
     """
 
     def __init__(
@@ -75,8 +81,18 @@ class MotionDatabase:
         dt: float,
         arm: Arm,
         metadata: dict[str, Any] | None = None,
+        *,
+        online: OnlineSettings | None = None,
     ) -> None:
         self.clusters = tuple(clusters)
+        self.online = OnlineSettings() if online is None else online
+        if self.online.prior == "gaussian":
+            missing = [c.region for c in self.clusters if c.basis.gaussian is None]
+            if missing:
+                raise InvalidValueError(
+                    f"online: prior='gaussian' but regions {missing} have no gaussian prior; "
+                    "build the database with from_primitives(..., online=...)"
+                )
         if not self.clusters:
             raise InvalidValueError("clusters: a database needs at least one cluster")
         self.workspace = workspace
@@ -100,10 +116,17 @@ class MotionDatabase:
         arm: Arm,
         metadata: dict[str, Any] | None = None,
         n_stored: int = 5,
+        online: OnlineSettings | None = None,
     ) -> MotionDatabase:
-        """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3)."""
-        clusters = build_clusters(trajectories, workspace, dt, n_stored=n_stored)
-        return cls(clusters, workspace, start, dt, arm, metadata)
+        """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3).
+
+        With ``online.prior == "gaussian"`` every cluster also gets its gaussian prior.
+        """
+        settings = OnlineSettings() if online is None else online
+        clusters = build_clusters(
+            trajectories, workspace, dt, n_stored=n_stored, prior=settings.prior
+        )
+        return cls(clusters, workspace, start, dt, arm, metadata, online=settings)
 
     @property
     def n_steps(self) -> int:
@@ -148,20 +171,18 @@ class MotionDatabase:
         target_xyz: ArrayLike,
         start: ArrayLike | None = None,
         q_E: float | None = None,
-        lam: Lam = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,
     ) -> Motion:
-        """Reaching motion to a target (Chapter 4).
+        """Reaching motion to a target (Chapter 4), as :attr:`online` says.
 
         Args:
             target_xyz: wrist target in the arm base frame, shape ``(3,)`` in [m].
             start: start position ``[x, y, z, q_E]``; default the common rest position.
             q_E: elbow elevation angle at the target in [rad]; default chosen from the
-                cluster (inverse-distance-weighted mean of its primitives' final ``q_E``).
-            lam: ridge parameter of Eq. 2.10 (``"auto"`` needs training data and is not
-                available on a loaded database).
+                cluster (:func:`~pcaimit.database.clusters.choose_q_E`, snapped to a
+                reachable value).
             nearest: outside the workspace, use the nearest region (flagged) instead of
                 raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
             with_cost: also compute the torque cost of Eq. 3.4 (about 1 ms).
@@ -171,11 +192,25 @@ class MotionDatabase:
         """
         xyz = check_array(target_xyz, "target_xyz", (3,))
         cluster, outside = self.cluster_for(xyz, nearest=nearest)
-        q_goal = choose_q_E(cluster.targets, xyz) if q_E is None else float(q_E)
+        q_goal = self._q_E(cluster, xyz) if q_E is None else float(q_E)
         p0 = self.start if start is None else check_array(start, "start", (4,))
         goal = np.append(xyz, q_goal)
-        p = cluster.basis.generate(p0, goal, lam=lam, correction="linear")
+        basis = cluster.basis
+        if self.online.prior == "gaussian":
+            p = basis.generate(p0, goal)
+        else:
+            p = basis.generate(
+                p0,
+                goal,
+                lam=self.online.lam,
+                correction="linear",
+                n_components=min(self.online.n_components, basis.n_components),
+            )
         return self._motion(p, cluster.region, outside, with_cost)
+
+    def _q_E(self, cluster: Cluster, xyz: NDArray[np.float64]) -> float:
+        """The evolution's ``q_E`` rule, snapped to a reachable value."""
+        return snap_q_E(self.arm, xyz, choose_q_E(cluster.targets, xyz))
 
     def replan(
         self,
@@ -183,7 +218,6 @@ class MotionDatabase:
         t_c: float,
         new_target_xyz: ArrayLike,
         q_E: float | None = None,
-        lam: Lam = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,
@@ -192,8 +226,14 @@ class MotionDatabase:
         target's cluster; position and velocity stay continuous at ``t_c``."""
         xyz = check_array(new_target_xyz, "new_target_xyz", (3,))
         cluster, outside = self.cluster_for(xyz, nearest=nearest)
-        q_goal = choose_q_E(cluster.targets, xyz) if q_E is None else float(q_E)
-        p = cluster.basis.replan(motion.p, t_c, np.append(xyz, q_goal), lam=lam)
+        q_goal = self._q_E(cluster, xyz) if q_E is None else float(q_E)
+        goal = np.append(xyz, q_goal)
+        basis = cluster.basis
+        if self.online.prior == "gaussian":
+            p = basis.replan(motion.p, t_c, goal)
+        else:
+            n_used = min(self.online.n_components, basis.n_components)
+            p = basis.replan(motion.p, t_c, goal, lam=self.online.lam, n_components=n_used)
         return self._motion(p, cluster.region, outside, with_cost)
 
     # ---------------------------------------------------------------- storage
@@ -208,7 +248,13 @@ class MotionDatabase:
             arrays[f"{key}/components"] = np.asarray(c.basis.components)
             arrays[f"{key}/explained_variance_ratio"] = np.asarray(c.basis.explained_variance_ratio)
             arrays[f"{key}/targets"] = np.asarray(c.targets)
-            clusters.append({"region": c.region, "key": key, "n_members": len(c.targets)})
+            record: dict[str, Any] = {"region": c.region, "key": key, "n_members": len(c.targets)}
+            g = c.basis.gaussian
+            if g is not None:
+                arrays[f"{key}/gaussian_mean"] = np.asarray(g.mean)
+                arrays[f"{key}/gaussian_factor"] = np.asarray(g.factor)
+                record["gaussian"] = {**g.hyper.as_dict(), "v_bar": g.v_bar}
+            clusters.append(record)
         ws = self.workspace
         manifest = {
             "format": "pcaimit.MotionDatabase",
@@ -227,6 +273,7 @@ class MotionDatabase:
                 ],
             },
             "clusters": clusters,
+            "online": self.online.as_dict(),
             "metadata": self.metadata,
         }
         write_npz(path, arrays, manifest)
@@ -272,14 +319,45 @@ class MotionDatabase:
                     arrays[f"{key}/components"],
                     arrays[f"{key}/explained_variance_ratio"],
                     dt,
+                    gaussian=_stored_prior(arrays, key, c.get("gaussian")),
                 )
                 targets = np.array(arrays[f"{key}/targets"])
                 targets.setflags(write=False)
                 clusters.append(Cluster(region=int(c["region"]), basis=basis, targets=targets))
-            return cls(clusters, workspace, arrays["start"], dt, robot, manifest.get("metadata"))
+            online = OnlineSettings.from_manifest(manifest.get("online"), path)
+            return cls(
+                clusters,
+                workspace,
+                arrays["start"],
+                dt,
+                robot,
+                manifest.get("metadata"),
+                online=online,
+            )
         except DatabaseFormatError:
             raise
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError) as exc:  # InvalidValueError is a ValueError
             raise DatabaseFormatError(
                 f"{path}: inconsistent manifest or arrays ({exc!r})"
             ) from None
+
+
+def _stored_prior(
+    arrays: dict[str, NDArray[Any]], key: str, record: dict[str, Any] | None
+) -> GaussianPrior | None:
+    """The gaussian prior of a stored cluster, or None if it has none."""
+    if record is None:
+        return None
+    hyper = PriorHyperparameters(
+        lengths=tuple(record["lengths"]),
+        weights=tuple(record["weights"]),
+        short_length=float(record["short_length"]),
+        short_ratio=float(record["short_ratio"]),
+        criterion=str(record["criterion"]),
+    )
+    return GaussianPrior.from_arrays(
+        arrays[f"{key}/gaussian_mean"],
+        arrays[f"{key}/gaussian_factor"],
+        hyper,
+        v_bar=float(record["v_bar"]),
+    )
