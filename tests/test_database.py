@@ -200,3 +200,66 @@ def test_replan_continues_to_the_new_target(database, arm):
     np.testing.assert_array_equal(m2.p[: c + 1], m.p[: c + 1])
     np.testing.assert_allclose(m2.p[-1, :3], [0.34, -0.18, -0.25], atol=1e-12)
     assert m2.feasible
+
+
+# ---------------------------------------------------------------- online settings
+def test_online_settings_are_recorded_and_used(database, saved, arm):
+    from pcaimit.database import OnlineSettings
+
+    manifest = json.loads(saved.with_suffix(".json").read_text())
+    assert manifest["online"]["n_components"] == 3 and manifest["online"]["prior"] == "ridge"
+    target = np.array([0.3, -0.15, -0.25])
+    cluster, _ = database.cluster_for(target)
+    assert cluster.basis.n_components > 3  # stored 5 (or the members), 3 used online
+    m = database.generate(target)
+    goal = m.p[-1]
+    three = cluster.basis.generate(database.start, goal, lam=1e-2, n_components=3)
+    np.testing.assert_allclose(m.p, three, atol=1e-12)
+    five = cluster.basis.generate(database.start, goal, lam=1e-2)
+    assert np.abs(five - three).max() > 1e-4  # can fail: all components give another motion
+    wide = MotionDatabase(
+        database.clusters, database.workspace, database.start, DT, arm, online=OnlineSettings(5)
+    )
+    np.testing.assert_allclose(wide.generate(target).p, five, atol=1e-12)
+
+
+def test_gaussian_database_round_trip(arm, tmp_path):
+    from pcaimit.database import OnlineSettings
+
+    demos = robot_demos(arm, np.random.default_rng(11), n=12)
+    P = np.stack([d.p for d in demos])
+    ws = Workspace("two", (0.2, -0.2, -0.25), (0.4, -0.1, -0.25))
+    db = MotionDatabase.from_primitives(
+        P,
+        ws,
+        start=arm.augmented(arm.rest_posture),
+        dt=DT,
+        arm=arm,
+        online=OnlineSettings(prior="gaussian"),
+    )
+    assert all(c.basis.gaussian is not None for c in db.clusters)
+    path = db.save(tmp_path / "g.npz")
+    loaded = MotionDatabase.load(path, arm)
+    assert loaded.online.prior == "gaussian"
+    target = [0.3, -0.15, -0.25]
+    a, b = db.generate(target), loaded.generate(target)
+    np.testing.assert_array_equal(a.p, b.p)
+    np.testing.assert_allclose(a.p[0], db.start, atol=1e-9)
+    np.testing.assert_allclose(a.p[-1, :3], target, atol=1e-9)
+    record = json.loads(path.with_suffix(".json").read_text())["clusters"][0]["gaussian"]
+    assert record["criterion"] in ("loo-weighted", "fixed") and record["v_bar"] > 0
+
+
+def test_online_q_E_rule_is_the_evolutions(rng, arm):
+    from pcaimit.database import choose_q_E, snap_q_E
+    from pcaimit.evolution.generation import condition_set_q_E
+
+    targets = np.column_stack([rng.uniform(0.2, 0.4, (6, 3)), rng.uniform(-1, 1, 6)])
+    xyz = np.array([0.3, -0.15, -0.25])
+    assert choose_q_E(targets, xyz) == pytest.approx(condition_set_q_E(targets, xyz), abs=1e-12)
+    # snapping: an unreachable q_E moves to the nearest reachable grid value
+    q_bad = next(q for q in np.linspace(-np.pi, np.pi, 73) if not arm.reachable(np.append(xyz, q)))
+    q = snap_q_E(arm, xyz, float(q_bad))
+    assert q != q_bad and bool(arm.reachable(np.append(xyz, q)))
+    q_ok = next(q for q in np.linspace(-np.pi, np.pi, 73) if arm.reachable(np.append(xyz, q)))
+    assert snap_q_E(arm, xyz, float(q_ok)) == q_ok
