@@ -1,9 +1,15 @@
-"""Speed of MotionBasis generation (issue 2, point 3), side by side with the peer libraries.
+"""Speed of MotionBasis generation (issues 2 and 10), side by side with the peer libraries.
 
 Prints a table: median over repeated runs of one ``generate``, ``generate_batch`` of
 10,000 targets, one ``replan`` (warm: the segment operator for this ``t_c`` cached; cold:
-first re-plan at a new ``t_c``), and, in the same process, one motion of a DMP and a ProMP
-from ``movement_primitives`` (when installed) on the same 201-step x 4-dim data.
+first re-plan at a new ``t_c``) for the ridge basis (the thesis); for the gaussian prior
+(issue 10) the start/goal conditioning mean (gains precomputed per constraint pattern),
+``generate`` (start, goal, zero velocities), a batch of 10,000, the posterior ``std``
+(cached per pattern: warm; and the first call for a new pattern: cold) and one sample;
+and, in the same process, one motion of a DMP and a ProMP from ``movement_primitives``
+(when installed) on the same 201-step x 4-dim data, ProMP's conditioning with its mean
+and with its variance. OpenBLAS runs on one thread (the problems are tiny; see
+``pcaimit.comparison.threads``).
 
     python benchmarks/bench_reconstruction.py [--repeats 200]
 """
@@ -52,6 +58,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=200)
     args = parser.parse_args()
+    import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
+
+    from pcaimit.comparison.threads import limit_blas_threads
+
+    limit_blas_threads(1)
     rng = np.random.default_rng(0)
     Y = demonstrations(rng)
     basis = MotionBasis.fit(Y, dt=DT, n_components=3)
@@ -97,6 +108,63 @@ def main() -> None:
         fresh.replan(y, float(next(cold_t)), goal + 0.1)
 
     rows.append(("pcaimit replan (cold, new t_c)", median_time(cold, min(args.repeats, 150)), ""))
+    t0 = time.perf_counter()
+    gauss = MotionBasis.fit(Y, dt=DT, prior="gaussian")
+    rows.append(("gaussian fit (with LOO choice of the prior)", time.perf_counter() - t0, "once"))
+    gauss.condition(start, goal)
+    rows.append(
+        (
+            "gaussian condition(start, goal).mean",
+            median_time(lambda: gauss.condition(start, goal).mean, args.repeats, 100),
+            "<= 10 us",
+        )
+    )
+    rows.append(
+        (
+            "gaussian generate (start, goal, at rest)",
+            median_time(lambda: gauss.generate(start, goal), args.repeats, 100),
+            "<= 10 us",
+        )
+    )
+    rows.append(
+        (
+            "gaussian generate_batch (10,000)",
+            median_time(lambda: gauss.generate_batch(starts, goals), max(5, args.repeats // 20)),
+            "",
+        )
+    )
+    buffer = np.empty((10_000, N_STEPS, N_DIMS))
+    rows.append(
+        (
+            "gaussian generate_batch (10,000, out=)",
+            median_time(
+                lambda: gauss.generate_batch(starts, goals, out=buffer), max(5, args.repeats // 20)
+            ),
+            "<= 10 ms",
+        )
+    )
+    rows.append(
+        (
+            "gaussian condition(...).std (warm)",
+            median_time(lambda: gauss.condition(start, goal).std, args.repeats, 100),
+            "<= 100 us",
+        )
+    )
+    via_t = iter(np.arange(2, N_STEPS - 2) * DT)
+
+    def cold_std() -> None:
+        _ = gauss.condition(start, goal, via=[(float(next(via_t)), y[50])]).std
+
+    rows.append(("gaussian std, new via pattern (cold)", median_time(cold_std, 60), ""))
+    sample_rng = np.random.default_rng(1)
+    dist = gauss.condition(start, goal)
+    rows.append(
+        (
+            "gaussian sample(1)",
+            median_time(lambda: dist.sample(1, sample_rng), args.repeats, 20),
+            "<= 100 us",
+        )
+    )
     try:
         from movement_primitives.dmp import DMP
         from movement_primitives.promp import ProMP
@@ -129,12 +197,26 @@ def main() -> None:
                 "peer",
             )
         )
+
+        def promp_var() -> None:
+            c = promp.condition_position(start, t=0.0, t_max=t[-1])
+            c = c.condition_position(goal, t=t[-1], t_max=t[-1])
+            c.var_trajectory(t)
+
+        rows.append(
+            (
+                "movement_primitives ProMP condition+var",
+                median_time(promp_var, max(5, args.repeats // 10)),
+                "peer",
+            )
+        )
     ref = rows[0][1]
     print(f"MotionBasis speed, {N_STEPS} steps x {N_DIMS} dims, median of repeated runs")
     print(f"{'operation':45s} {'median':>12s} {'x pcaimit generate':>19s}  target")
     for name, sec, target in rows:
         shown = f"{sec * 1e6:10.1f} us" if sec < 1e-3 else f"{sec * 1e3:10.2f} ms"
         print(f"{name:45s} {shown:>12s} {sec / ref:19.1f}  {target}")
+    print(f"numpy {np.__version__}, OpenBLAS threads limited to 1")
 
 
 if __name__ == "__main__":

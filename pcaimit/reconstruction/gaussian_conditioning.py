@@ -68,6 +68,7 @@ class PriorConditioner:
         self._gains: dict[ConstraintPattern, ConditionedGains] = {}
         self._ends: dict[tuple[bool, bool, bool, bool], ConditionedGains] = {}
         self._shape = (prior.n_steps, prior.n_dims)
+        self._batch: NDArray[np.float64] | None = None
 
     @property
     def duration(self) -> float:
@@ -228,9 +229,23 @@ class PriorConditioner:
             g = self._ends[_ALL] = self.gains(ALL_ENDS)
         return (g.offset + g.gain @ d.reshape(-1)).reshape(self._shape)
 
-    def mean_batch(self, d: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Means for rows ``(n_targets, 4, n_dims)``; shape ``(n_targets, n_steps, n_dims)``."""
-        g = self.gains(ALL_ENDS)
-        out = d.reshape(d.shape[0], -1) @ g.gain.T
-        out += g.offset
-        return out.reshape(d.shape[0], self.prior.n_steps, self.prior.n_dims)
+    def mean_batch(
+        self, d: NDArray[np.float64], out: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """Means for rows ``(n_targets, 4, n_dims)``; shape ``(n_targets, n_steps, n_dims)``.
+
+        One matrix product ``[d, 1] @ [G^T; a]`` (the offset folded in as a last row),
+        written into ``out`` when given (C-contiguous, ``(n_targets, n_steps, n_dims)``):
+        reusing it saves the page faults of a fresh 64 MB result per 10,000 motions.
+        """
+        if self._batch is None:
+            g = self.gains(ALL_ENDS)
+            self._batch = np.ascontiguousarray(np.vstack([g.gain.T, g.offset[None, :]]))
+        n = d.shape[0]
+        rows = np.empty((n, d[0].size + 1))
+        rows[:, :-1] = d.reshape(n, -1)
+        rows[:, -1] = 1.0
+        if out is None:
+            return (rows @ self._batch).reshape(n, *self._shape)
+        np.matmul(rows, self._batch, out=out.reshape(n, -1))
+        return out

@@ -494,12 +494,17 @@ class MotionBasis:
         lam: Lam | None = None,
         correction: Correction | None = None,
         n_components: int | None = None,
+        out: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """:meth:`generate` for many targets at once.
 
         Args:
             starts, goals: shape ``(n_targets, n_dims)``.
             start_vels, goal_vels: shape ``(n_targets, n_dims)`` in [unit / s], or None.
+            lam, correction, n_components: as in :meth:`generate`.
+            out: gaussian basis only: a C-contiguous float64 array of shape
+                ``(n_targets, n_steps, n_dims)`` to write into (saves allocating the
+                result every call).
 
         Returns:
             shape ``(n_targets, n_steps, n_dims)``.
@@ -518,7 +523,18 @@ class MotionBasis:
             else:
                 d[:, col] = check_array(vel, name, ("n_targets", "n_dims"), sizes=sizes)
         if self._conditioner is not None:
-            return self._conditioner.mean_batch(d)
+            if out is not None and (
+                out.shape != (n, self.n_steps, self.n_dims)
+                or out.dtype != np.float64
+                or not out.flags.c_contiguous
+            ):
+                raise ShapeError(
+                    f"out: expected a C-contiguous float64 array of shape "
+                    f"({n}, {self.n_steps}, {self.n_dims}), got {out.shape} {out.dtype}"
+                )
+            return self._conditioner.mean_batch(d, out)
+        if out is not None:
+            raise InvalidValueError("out: only a gaussian basis writes into out")
         op = self.operator(lam=lam_v, correction=corr, n_components=n_components)
         d -= op.raw_b_mean
         out = d.reshape(n, -1) @ op.raw_block
