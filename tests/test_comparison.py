@@ -202,29 +202,59 @@ def test_run_shape_pcaimit_endpoints_exact(sshape: LasaShape) -> None:
     assert set(run.times) == {m.label for m in methods} | {"mean + linear (no PCs)"}
 
 
-def test_quick_run_writes_table_and_figures(tmp_path: Path) -> None:
+def test_quick_run_writes_tables_and_figures(tmp_path: Path) -> None:
     pytest.importorskip("movement_primitives")
     pytest.importorskip("gmr")
     from pcaimit.comparison.run import main
 
     _require_lasa()
     out = tmp_path / "cmp"
-    assert main(["--out", str(out), "--quick", "--shapes", "Sshape", "WShape"]) == 0
+    assert main(["--out", str(out), "--quick", "--shapes", "Sshape", "Worm"]) == 0
     names = {p.name for p in out.iterdir()}
     assert names == {
         "summary.txt",
+        "means.csv",
         "summary.csv",
         "cases.csv",
+        "positions_per_shape.csv",
+        "velocities_per_shape.csv",
+        "fig2_1_over_response.png",
         "fig2_3_reconstruction.png",
         "fig2_4_Sshape.png",
-        "fig2_4_WShape.png",
+        "fig2_5_infinity_3d.png",
+        "fig2_6_replanning.png",
+        "uncertainty_band.png",
+        "via_points.png",
     }  # and no temporary files left behind
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    summary = pd.read_csv(out / "summary.csv", index_col=[0, 1])
-    assert set(summary.index.get_level_values("shape")) == {"Sshape", "WShape"}
-    assert "DMP" in summary.index.get_level_values("method")
-    pca = summary.xs("pcaimit lam=0.01 linear", level="method")
-    assert (pca[["loo_start_err_mm", "loo_goal_err_mm", "far_goal_err_mm"]] < 1e-6).all().all()
+    summary = pd.read_csv(out / "summary.csv", index_col=[0, 1, 2])
+    assert summary.index.names == ["protocol", "shape", "method"]
+    assert set(summary.index.get_level_values("shape")) == {"Sshape", "Worm"}
+    assert set(summary.index.get_level_values("protocol")) == {"positions", "velocities"}
+    gauss = summary.xs("pcaimit gaussian", level="method")
+    assert (gauss[["loo_start_err_mm", "loo_goal_err_mm"]] < 1e-9).all().all()
+    # the velocities protocol meets the demo's end velocities exactly, positions does not
+    vel = gauss.xs("velocities", level="protocol")["loo_vel_err_mm_s"]
+    pos = gauss.xs("positions", level="protocol")["loo_vel_err_mm_s"]
+    assert (vel < 1e-6).all() and (pos > 1e-3).all()
+    assert ((gauss["loo_coverage_2sigma"] > 0.5) & (gauss["loo_coverage_2sigma"] <= 1)).all()
     gmr = summary.xs("GMR", level="method")
-    assert (gmr["far_start_err_mm"] > 10.0).all()  # GMR ignores far starts
+    assert (gmr["far_start_err_mm"].dropna() > 10.0).all()  # GMR ignores far starts
+    means = pd.read_csv(out / "means.csv", index_col=[0, 1])
+    for protocol in ("positions", "velocities"):
+        per_shape = pd.read_csv(out / f"{protocol}_per_shape.csv", index_col=0)
+        wins = (per_shape.eq(per_shape.min(axis=1), axis=0)).sum()
+        assert means.xs(protocol, level="protocol")["wins"].to_dict() == wins.to_dict()
+        assert means.xs(protocol, level="protocol")["mean_loo_rmse_mm"].to_dict() == pytest.approx(
+            per_shape.mean().to_dict(), rel=1e-5
+        )
+
+
+def test_win_counts_count_ties_for_each_and_can_fail() -> None:
+    from pcaimit.comparison.table import win_counts
+
+    frame = pd.DataFrame({"a": [1.0, 2.0, 1.0], "b": [2.0, 1.0, 1.0]}, index=["s1", "s2", "s3"])
+    assert win_counts(frame).to_dict() == {"a": 2, "b": 2}
+    frame.loc["s3", "b"] = 0.5
+    assert win_counts(frame).to_dict() == {"a": 1, "b": 2}
