@@ -26,11 +26,11 @@ from pcaimit.errors import (
     TimeOutOfRangeError,
     TooFewDemonstrationsError,
 )
-from pcaimit.reconstruction.curve_fitting import CORRECTIONS, Correction
+from pcaimit.reconstruction.curve_fitting import Correction
 from pcaimit.reconstruction.gaussian_conditioning import PriorConditioner
 from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
-from pcaimit.reconstruction.lambda_selection import LamSelection, select_lam
-from pcaimit.reconstruction.operators import GenerationOperator, boundary_matrix, build_operator
+from pcaimit.reconstruction.lambda_selection import LamSelection
+from pcaimit.reconstruction.operators import GenerationOperator, boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension, prepare_demonstrations
 from pcaimit.reconstruction.prior_selection import (
     Criterion,
@@ -38,7 +38,7 @@ from pcaimit.reconstruction.prior_selection import (
     SelectOn,
     select_prior,
 )
-from pcaimit.reconstruction.replanning import SegmentGains
+from pcaimit.reconstruction.ridge_solver import RidgeSolver
 from pcaimit.reconstruction.trajectory_distribution import TrajectoryDistribution
 from pcaimit.validation import check_array, check_positive
 
@@ -121,11 +121,7 @@ class MotionBasis:
         self.gaussian = gaussian
         self.prior_selection = prior_selection
         self._conditioner = None if gaussian is None else PriorConditioner(gaussian, self.dt)
-        self._operators: dict[tuple[float, str, int], GenerationOperator] = {}
-        self._by_arguments: dict[tuple[Any, ...], GenerationOperator] = {}
-        self._segments_by_arguments: dict[tuple[Any, ...], SegmentGains] = {}
-        self._segments: dict[tuple[float, str, int], SegmentGains] = {}
-        self._auto: dict[tuple[str, bool], LamSelection] = {}
+        self._ridge = RidgeSolver(self.mean, self.components, self.dt, self.training)
         self._mean_flat = self.mean.reshape(-1)
         self._zero = np.zeros(self.n_dims)
         self._zero.setflags(write=False)
@@ -252,46 +248,9 @@ class MotionBasis:
         ``generate(..., lam="auto")`` uses ``select_lam(correction=correction)``, which
         scores the held-out demonstrations with their own velocities; pass
         ``zero_velocity=True`` and use the result's ``lam`` and ``n_used`` explicitly to
-        tune for rest-to-rest motions. The first call costs a few tens of ms (one PCA per
-        fold); see :mod:`pcaimit.reconstruction.lambda_selection`.
+        tune for rest-to-rest motions. See :mod:`pcaimit.reconstruction.lambda_selection`.
         """
-        key = (correction, zero_velocity)
-        if key not in self._auto:
-            if self.training is None:
-                raise TooFewDemonstrationsError(
-                    "lam='auto' needs the demonstrations the basis was fitted on; this basis "
-                    "was built from stored arrays without them"
-                )
-            self._auto[key] = select_lam(
-                np.asarray(self.training),
-                self.n_components,
-                correction=correction,
-                zero_velocity=zero_velocity,
-            )
-        return self._auto[key]
-
-    def _resolve(self, lam: Any, correction: str, n_components: int | None) -> tuple[float, int]:
-        if correction not in CORRECTIONS:
-            raise InvalidValueError(
-                f"correction: expected one of {', '.join(CORRECTIONS)}, got {correction!r}"
-            )
-        n_used = self.n_components if n_components is None else int(n_components)
-        if not 0 <= n_used <= self.n_components:
-            raise InvalidValueError(
-                f"n_components: expected 0..{self.n_components}, got {n_components!r}"
-            )
-        if isinstance(lam, str):
-            if lam != "auto":
-                raise InvalidValueError(f"lam: expected a number >= 0 or 'auto', got {lam!r}")
-            sel = self.select_lam(correction=correction)  # type: ignore[arg-type]
-            return sel.lam, min(sel.n_used, n_used) if n_components is not None else sel.n_used
-        try:
-            value = float(lam)
-        except (TypeError, ValueError):
-            raise InvalidValueError(f"lam: expected a number >= 0 or 'auto', got {lam!r}") from None
-        if not np.isfinite(value) or value < 0.0:
-            raise InvalidValueError(f"lam: expected a finite number >= 0 or 'auto', got {lam!r}")
-        return value, n_used
+        return self._ridge.select_lam(correction=correction, zero_velocity=zero_velocity)
 
     def operator(
         self,
@@ -304,53 +263,7 @@ class MotionBasis:
 
         ``lam=0`` is the exact solve (Eq. 2.6/2.7), ``lam > 0`` ridge (Eq. 2.10).
         """
-        try:
-            return self._by_arguments[(lam, correction, n_components)]
-        except (KeyError, TypeError):
-            pass
-        key_lam, n_used = self._resolve(lam, correction, n_components)
-        key = (key_lam, correction, n_used)
-        op = self._operators.get(key)
-        if op is None:
-            op = build_operator(
-                self.mean,
-                self.components,
-                lam=key_lam,
-                correction=correction,
-                n_used=n_used,
-                duration=self.duration,
-                dims=[str(k) for k in range(self.n_dims)],
-            )
-            self._operators[key] = op
-        try:
-            self._by_arguments[(lam, correction, n_components)] = op
-        except TypeError:
-            pass  # unhashable lam: resolved every call
-        return op
-
-    def _segment_gains(self, lam: Any, correction: str, n_components: int | None) -> SegmentGains:
-        """Re-planning gains for every change time (cached, see ``replanning``)."""
-        try:
-            return self._segments_by_arguments[(lam, correction, n_components)]
-        except (KeyError, TypeError):
-            pass
-        key_lam, n_used = self._resolve(lam, correction, n_components)
-        gains = self._segments.get((key_lam, correction, n_used))
-        if gains is None:
-            gains = SegmentGains.build(
-                np.asarray(self.mean),
-                np.asarray(self.components),
-                lam=key_lam,
-                correction=correction,
-                n_used=n_used,
-                dims=[str(k) for k in range(self.n_dims)],
-            )
-            self._segments[(key_lam, correction, n_used)] = gains
-        try:
-            self._segments_by_arguments[(lam, correction, n_components)] = gains
-        except TypeError:
-            pass
-        return gains
+        return self._ridge.operator(lam=lam, correction=correction, n_components=n_components)
 
     def _ridge_settings(
         self, lam: Lam | None, correction: Correction | None, default: Correction
@@ -608,7 +521,7 @@ class MotionBasis:
             post = self._conditioner.condition(traj[0], d[1], v0, d[3], vias, 0.0)
             out[c:] = post.mean[c:]
         else:
-            gains = self._segment_gains(lam_v, corr, n_components)
+            gains = self._ridge.segment_gains(lam_v, corr, n_components)
             block, b_mean = gains.raw_layout(c, np.asarray(self.components), self.dt)
             d -= b_mean
             out[c:] = self.mean[c:] + (d.reshape(-1) @ block).reshape(-1, self.n_dims)
