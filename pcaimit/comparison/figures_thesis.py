@@ -72,7 +72,7 @@ def figure_infinity_3d(*, n_steps: int = 201, seed: int = 0) -> Figure:
     ridge = MotionBasis.fit(Y, demos.dt)
     gauss = MotionBasis.fit(Y, demos.dt, prior="gaussian")
     start = Y.mean(axis=0)[0]
-    goals = [Y.mean(axis=0)[-1] + np.array(d) for d in ((0.05, 0.05, 0.0), (-0.05, 0.0, 0.08))]
+    goals = [Y.mean(axis=0)[-1] + np.array(d) for d in ((0.03, 0.03, 0.0), (-0.03, 0.0, 0.04))]
     fig = Figure(figsize=(8, 7), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     for y in Y:
