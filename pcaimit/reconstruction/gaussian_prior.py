@@ -26,8 +26,9 @@ instead. With the demonstrations flattened to ``y_i = vec(Y_i)`` (C order of
 - ``beta k_{ell_s}`` with ``ell_s = 0.01``, ``beta = 0.03``: a short-range term. It lets
   an exact *velocity* condition at an end bend the motion there only, instead of
   through a whole-motion wiggle of the smooth terms (measured on the 30 LASA shapes
-  with the held-out demonstrations' end velocities: 3.79 mm mean leave-one-out RMSE without it, 2.76 mm with it; 2.795 mm either way with
-  positions only; ``benchmarks/gaussian_prior_criteria.py``).
+  with the held-out demonstrations' end velocities: 3.79 mm mean leave-one-out RMSE
+  without it, 2.76 mm with it; 2.795 mm either way with positions only;
+  ``benchmarks/gaussian_prior_criteria.py``).
 - ``v_bar = trace(U U^T) / (n_steps n_dims)`` in [unit^2]: the mean variance of the
   demonstrations, so the residual has the units of the data.
 
