@@ -149,7 +149,7 @@ def run_case(
     config: EvolutionConfig | None = None,
     demos_dir: Path | None = None,
     map_fn: MapFunction | None = None,
-    on_generation: Callable[[Population, GenerationReport], None] | None = None,
+    on_generation: Callable[[GenerationReport, Population], None] | None = None,
 ) -> CaseStudyResult:
     """Run one case study end to end (ingestion, evolution, export).
 
@@ -266,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)
 
-        def progress(pop: Population, rep: GenerationReport, case: str = case) -> None:
+        def progress(rep: GenerationReport, pop: Population, case: str = case) -> None:
             print(
                 f"[{case}] generation {rep.generation}: tried {rep.tried}, "
                 f"accepted {rep.accepted}, waiting {rep.waiting}, coverage {rep.coverage:.0%}, "

@@ -10,8 +10,13 @@
 
 from pcaimit.evolution.config import EvolutionConfig
 from pcaimit.evolution.generation import (
+    CostRise,
     EvolutionResult,
+    GenerationCallback,
+    GenerationOutcome,
     GenerationReport,
+    MapFunction,
+    OffspringPlan,
     evolve,
     evolve_generation,
     offspring_tasks,
@@ -22,9 +27,14 @@ from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_off
 from pcaimit.evolution.population import Population, Primitive
 
 __all__ = [
+    "CostRise",
     "EvolutionConfig",
     "EvolutionResult",
+    "GenerationCallback",
+    "GenerationOutcome",
     "GenerationReport",
+    "MapFunction",
+    "OffspringPlan",
     "OffspringResult",
     "OffspringTask",
     "Population",

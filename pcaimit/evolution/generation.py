@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,9 +26,13 @@ from pcaimit.robot.arm import Arm
 from pcaimit.workspace.condition_sets import ConditionSets
 
 __all__ = [
+    "CostRise",
     "EvolutionResult",
+    "GenerationCallback",
+    "GenerationOutcome",
     "GenerationReport",
     "MapFunction",
+    "OffspringPlan",
     "condition_set_q_E",
     "evolve",
     "evolve_generation",
@@ -38,6 +42,10 @@ __all__ = [
     "termination_reason",
 ]
 
+#: A ``map``-like callable: ``map_fn(work, tasks)`` returns ``work(task)`` for every task, in
+#: any order (results are matched to tasks by condition-set index). ``work`` is a picklable
+#: :func:`functools.partial` of :func:`make_offspring`, so a process pool, Dask or a Prefect
+#: task can run it.
 MapFunction = Callable[
     [Callable[[OffspringTask], OffspringResult], Iterable[OffspringTask]], Iterable[OffspringResult]
 ]
@@ -70,6 +78,39 @@ class GenerationReport:
     torque_avg: float
     coverage: float
     n_primitives: int
+
+
+class OffspringPlan(NamedTuple):
+    """The independent offspring tasks of a generation (:func:`offspring_tasks`).
+
+    Attributes:
+        tasks: one task per condition set that has enough parents.
+        waiting: condition sets with fewer than ``min_parents`` parents.
+    """
+
+    tasks: list[OffspringTask]
+    waiting: int
+
+
+class GenerationOutcome(NamedTuple):
+    """The database after a generation and what the generation did."""
+
+    population: Population
+    report: GenerationReport
+
+
+class CostRise(NamedTuple):
+    """The offspring average of two generations over the condition sets both produced
+    (:func:`offspring_average_rose`), [N^2 m^2 s]."""
+
+    previous: float
+    current: float
+    n_sets: int
+
+
+#: Called after every generation, an idle one included, with its report and the database
+#: as it stands after it (unchanged when the generation accepted nothing).
+GenerationCallback = Callable[[GenerationReport, Population], None]
 
 
 @dataclass(frozen=True)
@@ -106,7 +147,7 @@ def offspring_tasks(
     config: EvolutionConfig,
     arm: Arm,
     start: NDArray[np.float64],
-) -> tuple[list[OffspringTask], int]:
+) -> OffspringPlan:
     """The independent offspring tasks of the next generation, and how many sets wait.
 
     Condition sets are the reachable ones of ``condition_sets`` in order; slot ``j`` of the
@@ -140,7 +181,7 @@ def offspring_tasks(
                 generation=generation,
             )
         )
-    return tasks, waiting
+    return OffspringPlan(tasks, waiting)
 
 
 def select_survivors(
@@ -149,7 +190,7 @@ def select_survivors(
     results: Iterable[OffspringResult],
     *,
     waiting: int = 0,
-) -> tuple[Population, GenerationReport]:
+) -> GenerationOutcome:
     """Survivor selection (Section 3.2.4) and the generation's report.
 
     An offspring fills an empty slot or replaces an incumbent only if it is cheaper;
@@ -196,7 +237,7 @@ def select_survivors(
         coverage=new.coverage,
         n_primitives=len(new.primitives),
     )
-    return new, report
+    return GenerationOutcome(new, report)
 
 
 def evolve_generation(
@@ -208,7 +249,7 @@ def evolve_generation(
     start: NDArray[np.float64],
     dt: float,
     map_fn: MapFunction | None = None,
-) -> tuple[Population, GenerationReport]:
+) -> GenerationOutcome:
     """One generation: ``(database, config, arm) -> (database, GenerationReport)``.
 
     :func:`offspring_tasks`, then ``map_fn(make_offspring, tasks)``, then
@@ -232,22 +273,21 @@ def evolve_generation(
 
 def offspring_average_rose(
     previous: GenerationReport, current: GenerationReport
-) -> tuple[float, float, int] | None:
+) -> CostRise | None:
     """The termination test of Section 3.2.5, like for like.
 
     Compares the mean cost of the offspring of two consecutive generations over the
     condition sets that produced a feasible offspring in both.
 
     Returns:
-        ``(previous mean, current mean, number of sets)`` if the current one is worse,
-        else ``None``.
+        the two means and the number of sets if the current one is worse, else ``None``.
     """
     common = sorted(set(previous.offspring_costs) & set(current.offspring_costs))
     if not common:
         return None
     before = float(np.mean([previous.offspring_costs[i] for i in common]))
     now = float(np.mean([current.offspring_costs[i] for i in common]))
-    return (before, now, len(common)) if now > before else None
+    return CostRise(before, now, len(common)) if now > before else None
 
 
 def termination_reason(reports: Sequence[GenerationReport], config: EvolutionConfig) -> str | None:
@@ -267,8 +307,8 @@ def termination_reason(reports: Sequence[GenerationReport], config: EvolutionCon
     rose = offspring_average_rose(reports[-2], last) if not spreading else None
     if config.stop_when_worse and rose is not None:
         return (
-            f"generation {last.generation}: offspring average on the {rose[2]} condition sets "
-            f"of both generations rose from {rose[0]:.6g} to {rose[1]:.6g}"
+            f"generation {last.generation}: offspring average on the {rose.n_sets} condition "
+            f"sets of both generations rose from {rose.previous:.6g} to {rose.current:.6g}"
         )
     if last.generation >= config.max_generations:
         return f"generation cap ({config.max_generations})"
@@ -284,9 +324,12 @@ def evolve(
     start: NDArray[np.float64],
     dt: float,
     map_fn: MapFunction | None = None,
-    on_generation: Callable[[Population, GenerationReport], None] | None = None,
+    on_generation: GenerationCallback | None = None,
 ) -> EvolutionResult:
     """Run generations until the termination rule of Section 3.2.5 stops them.
+
+    This is the one driver of the evolution: the command line's process pool, the Prefect
+    flow (each offspring a cached task) and Dask only supply ``map_fn``.
 
     Section 3.2.5: "if the average of the current generation is worse than that of the
     previous generation ... the evolutionary learning process is terminated". The average
@@ -299,6 +342,21 @@ def evolve(
     stopped the shelf case at 57 % coverage. The generation that fails the test is kept
     (its accepted offspring are improvements) and the loop stops. It also stops when a
     generation changes nothing, and after ``config.max_generations``.
+
+    Args:
+        demonstrations: the demonstrations as primitives (generation 0).
+        condition_sets: all condition sets of the workspace (reachable ones get slots).
+        config: evolution settings.
+        arm: the robot.
+        start: the common start position ``[x, y, z, q_E]``, shape ``(4,)``.
+        dt: sampling period of the primitives in [s].
+        map_fn: computes the offspring of a generation (:data:`MapFunction`); default the
+            builtin ``map``.
+        on_generation: called after every generation (:data:`GenerationCallback`).
+
+    Returns:
+        the final population, the reports of the generations that accepted an offspring,
+        the stop reason and the population after generation 0 and every kept generation.
     """
     population = Population(demonstrations, (None,) * condition_sets.n_reachable, 0)
     reports: list[GenerationReport] = []
@@ -310,9 +368,9 @@ def evolve(
         if report.accepted > 0:  # a generation that changed nothing is not kept
             population = new
             history.append(population)
-            if on_generation is not None:
-                on_generation(population, report)
         reports.append(report)
+        if on_generation is not None:
+            on_generation(report, population)
         stop = termination_reason(reports, config)
         if stop is not None:
             break
