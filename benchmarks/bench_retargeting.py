@@ -5,7 +5,7 @@ optimisation against the scaled model (mean and max over the frames of each case
 thumb, pinky position errors in mm, elbow-direction error in deg), the retargeting speed
 in frames/s (median of several runs of the whole ``retarget`` call: gap filling,
 smoothing, scaled model, optimisation, time normalisation), and the residuals on the real
-lab C3D of shared/fixtures (skipped when absent).
+lab C3D in the folder named by ``PCAIMIT_MOCAP_FIXTURES`` (skipped when unset).
 
 Targets (issue 4): mean wrist error <= 5 mm; >= 1000 frames/s on the 2-core machine.
 
@@ -33,7 +33,7 @@ from pcaimit.robot import Arm
 
 REPO = Path(__file__).resolve().parents[1]
 DEMOS = REPO / "data" / "demos"
-LAB_C3D = REPO.parent / "shared" / "fixtures" / "mocap" / "markers_analogs.c3d"
+LAB_C3D = Path(os.environ.get("PCAIMIT_MOCAP_FIXTURES", "/nonexistent")) / "markers_analogs.c3d"
 
 
 def _row(name: str, demos: list[RetargetedDemo]) -> str:

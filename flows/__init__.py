@@ -1,18 +1,23 @@
-"""The product around the pcaimit library: Prefect pipeline, MLflow tracking, Rerun recordings.
+"""pcaimit_flows: the product around the pcaimit library (installed from the ``flows/`` folder).
 
 | module | what |
 |---|---|
 | ``environment`` | environment defaults (analytics off, local stores), the one Prefect server |
-| ``fingerprint`` | content hashes of task inputs and the code version (cache keys) |
+| ``config`` | :class:`PipelineConfig`, :class:`RobotSpec` (frozen, validated) |
+| ``cache_keys`` | content hashes of task inputs and the code version (cache keys) |
+| ``tasks`` | the Prefect tasks, each a call into :mod:`pcaimit.case_study` |
+| ``progress`` | the progress observer of a run |
+| ``pipeline`` | the Prefect flow ``pipeline`` and :func:`run_pipeline` |
 | ``runners`` | the task runners: threads, processes, Dask |
-| ``pipeline`` | the Prefect flow ``pipeline``: ingestion, retargeting, generations, export |
 | ``tracking`` | MLflow: one experiment per case, one run per pipeline run |
 | ``recording`` | Rerun: the review recording of a run and of a single generated motion |
 | ``cli`` | the ``pcaimit`` command (``run``, ``generate``, ``compare``) |
 
-Nothing here is imported by :mod:`pcaimit`; importing :mod:`flows` itself imports neither
-prefect, mlflow nor rerun (the submodules do), so that :func:`flows.environment.configure`
-can set their environment variables first.
+Nothing here is imported by :mod:`pcaimit`; importing :mod:`pcaimit_flows` itself imports
+neither prefect, mlflow nor rerun (the submodules do), so that
+:func:`pcaimit_flows.environment.configure` can set their environment variables first.
+Inside this package imports are relative, so the same files work as the ``flows/`` folder
+of a checkout and as the installed ``pcaimit_flows``.
 """
 
 __all__: list[str] = []

@@ -20,8 +20,7 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from pcaimit.atomic_write import write_atomic_path
-from pcaimit.case_study import CaseStudyResult
-from pcaimit.case_study_report import random_targets
+from pcaimit.case_study import CaseStudyResult, random_targets
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import Motion
 from pcaimit.robot import Arm

@@ -62,6 +62,6 @@ def make_task_runner(
             "n_workers": n,
             "threads_per_worker": 1,
             "processes": True,
-            "dashboard_address": ":0",
+            "dashboard_address": "127.0.0.1:0",
         }
     )

@@ -13,7 +13,6 @@ machines). Look at it with::
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,14 +22,16 @@ from typing import TYPE_CHECKING, Any
 from mlflow.entities import Metric, Param, RunTag
 from mlflow.tracking import MlflowClient
 
-from flows.fingerprint import code_version
 from pcaimit.evolution import GenerationReport, Population
 from pcaimit.robot import Arm
 
+from .cache_keys import code_version
+
 if TYPE_CHECKING:
-    from flows.pipeline import PipelineConfig
-    from pcaimit.case_study import CaseStudyResult
+    from pcaimit.case_study import CaseOutputs, CaseStudyResult
     from pcaimit.comparison.run import ComparisonResult
+
+    from .config import PipelineConfig
 
 __all__ = ["RunTracker", "artifact_root", "default_tracking_uri", "experiment_id", "log_comparison"]
 
@@ -65,7 +66,7 @@ def experiment_id(client: MlflowClient, name: str, tracking_uri: str) -> str:
     return str(client.create_experiment(name, artifact_location=location))
 
 
-def _flat(prefix: str, value: Any) -> str:
+def _flat(value: Any) -> str:
     if isinstance(value, tuple | list):
         return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
     return str(value)
@@ -92,9 +93,11 @@ class RunTracker:
         arm: Arm,
         *,
         n_demos: int,
+        task_runner: str,
         tracking_uri: str | None = None,
     ) -> RunTracker:
-        """Create the run in experiment ``pcaimit-<case>`` and log its parameters."""
+        """Create the run in experiment ``pcaimit-<case>`` and log its parameters
+        (``task_runner``: the class name of the flow's task runner)."""
         uri = tracking_uri or default_tracking_uri()
         client = MlflowClient(tracking_uri=uri)
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)
@@ -102,7 +105,7 @@ class RunTracker:
         run = client.create_run(
             exp,
             run_name=f"{config.name} lam={ev.lam:g} r={ev.radius:g} m={ev.n_components}",
-            tags={"case": config.name, "task_runner": config.task_runner},
+            tags={"case": config.name, "task_runner": task_runner},
         )
         params = {
             "case": config.name,
@@ -120,11 +123,11 @@ class RunTracker:
             "code_version": code_version(),
             "demos_dir": str(config.demo_folder),
             "n_demos": n_demos,
-            "task_runner": config.task_runner,
+            "task_runner": task_runner,
         }
         client.log_batch(
             run.info.run_id,
-            params=[Param(k, _flat(k, v)) for k, v in params.items()],
+            params=[Param(k, _flat(v)) for k, v in params.items()],
         )
         return cls(client, run.info.run_id, uri)
 
@@ -166,9 +169,9 @@ class RunTracker:
     def finish(
         self,
         result: CaseStudyResult,
+        outputs: CaseOutputs,
         files: Mapping[str, Path],
         *,
-        online_ms: float,
         states: Mapping[str, str],
     ) -> None:
         """Final metrics, the artifacts, the stop reason; ends the run as FINISHED."""
@@ -181,16 +184,13 @@ class RunTracker:
             "condition_sets_reachable": result.condition_sets.n_reachable,
             "final_torque_avg": pop.average_cost,
             "final_coverage": pop.coverage,
-            "online_generation_ms": online_ms,
+            "online_generation_ms": outputs.online_check.median_ms,
+            "online_feasible_final": outputs.online_check.feasible_final,
+            "online_n_targets": outputs.online_check.n_targets,
+            "online_max_endpoint_error": outputs.online_check.max_endpoint_error,
             "tasks_cached": sum(s == "Cached" for s in states.values()),
             "tasks_total": len(states),
         }
-        report = files.get("report.json")
-        if report is not None:
-            check = json.loads(report.read_text()).get("online_check", {})
-            for key in ("feasible_final", "n_targets", "max_endpoint_error"):
-                if key in check:
-                    final[f"online_{key}"] = float(check[key])
         for key, value in result.seconds.items():
             final[f"seconds_{key}"] = value
         self._metrics(final, len(ev.reports))

@@ -3,18 +3,22 @@
 Every file pcaimit writes (databases, manifests, figures, tables) goes through
 :func:`write_atomic` (or :func:`write_atomic_path` for writers that need a file name): a
 temporary file in the same folder, ``fsync``, then ``os.replace``;
-on any error the temporary file is removed and the old file is left as it was.
+on any error the temporary file is removed and the old file is left as it was. A set of
+files that belong together (the outputs of a run) is written into a staging folder and
+moved into place only when all of it was written (:func:`staged_directory`).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write_bytes", "write_atomic", "write_atomic_path"]
+__all__ = ["atomic_write_bytes", "staged_directory", "write_atomic", "write_atomic_path"]
 
 
 def write_atomic_path(path: Path, write: Callable[[Path], object]) -> Path:
@@ -67,3 +71,26 @@ def write_atomic(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """:func:`write_atomic` of a byte string."""
     return write_atomic(path, lambda fh: fh.write(data))
+
+
+@contextmanager
+def staged_directory(target: Path) -> Iterator[Path]:
+    """A staging folder whose files are moved into ``target`` only if the block completes.
+
+    The staging folder is a hidden sibling of ``target`` (same file system, so every move is
+    an ``os.replace``). On an error or an interrupt nothing of it reaches ``target`` and the
+    staging folder is removed; files of ``target`` that the block did not write are kept.
+
+    Yields:
+        the staging folder, to write the outputs into.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
+    try:
+        yield staging
+        target.mkdir(parents=True, exist_ok=True)
+        for path in sorted(staging.iterdir()):
+            os.replace(path, target / path.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -1,14 +1,59 @@
-"""Shared fixtures: seeded generators and smooth synthetic demonstrations."""
+"""Shared fixtures: seeded generators, smooth synthetic demonstrations, the test environment.
+
+The real lab recordings (C3D, TRC, Vicon CSV of a biomechanics lab, not part of the
+repository) are found through the environment variable ``PCAIMIT_MOCAP_FIXTURES`` (a
+folder holding ``markers_analogs.c3d``, ``markers.trc``, ``markers.csv``); the tests that
+need them skip, saying so, when it is unset. Prefect and MLflow get a temporary home for
+the whole session, set before either is imported.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_FIXTURES = REPO.parent / "shared" / "fixtures" / "mocap"
+
+#: Environment variable naming the folder of the real lab recordings.
+FIXTURES_ENV = "PCAIMIT_MOCAP_FIXTURES"
+LAB_FIXTURES = Path(os.environ[FIXTURES_ENV]) if os.environ.get(FIXTURES_ENV) else None
+#: Skip reason of the tests that need the lab recordings.
+NO_LAB_FIXTURES = f"no lab recordings: set {FIXTURES_ENV} to their folder"
+
+_SESSION_HOME: Path | None = None
+
+
+def lab_fixture(name: str) -> Path:
+    """Path of one lab recording (may not exist: the caller skips on ``is_file()``)."""
+    return (LAB_FIXTURES or Path("/nonexistent")) / name
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Temporary Prefect home and result store for the session (before prefect is imported);
+    analytics and telemetry off; no outside Prefect API or MLflow store."""
+    global _SESSION_HOME
+    _SESSION_HOME = Path(tempfile.mkdtemp(prefix="pcaimit-tests-"))
+    for key, value in {
+        "PREFECT_HOME": str(_SESSION_HOME / "prefect-home"),
+        "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(_SESSION_HOME / "prefect-results"),
+        "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
+        "DO_NOT_TRACK": "true",
+        "MLFLOW_DISABLE_TELEMETRY": "true",
+        "PREFECT_LOGGING_LEVEL": "WARNING",
+    }.items():
+        os.environ[key] = value
+    os.environ.pop("PREFECT_API_URL", None)
+    os.environ.pop("MLFLOW_TRACKING_URI", None)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _SESSION_HOME is not None:
+        shutil.rmtree(_SESSION_HOME, ignore_errors=True)
 
 
 def reaching_demos(

@@ -7,8 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from pcaimit.case_study import THESIS, chapter4_table, run_case
-from pcaimit.case_study_report import write_case_outputs
+from pcaimit.case_study import THESIS, chapter4_table, run_case, write_case_outputs
 from pcaimit.database import MotionDatabase
 from pcaimit.evolution import EvolutionConfig
 
@@ -36,8 +35,9 @@ def test_torque_cost_falls_over_the_generations_once_the_sets_are_covered(table)
 
 
 def test_outputs_are_written_and_the_database_loads(table, tmp_path):
-    written = write_case_outputs(table, tmp_path, n_check=20)
-    names = {p.name for p in written}
+    outputs = write_case_outputs(table, tmp_path, n_check=20)
+    names = set(outputs.files)
+    assert all(p.is_file() and p.parent == tmp_path for p in outputs.files.values())
     assert {
         "database.npz",
         "fig4_3_torque.png",
@@ -48,8 +48,11 @@ def test_outputs_are_written_and_the_database_loads(table, tmp_path):
     db = MotionDatabase.load(tmp_path / "database.npz")
     assert len(db.clusters) == len(table.database.clusters)
     report = json.loads((tmp_path / "report.json").read_text())
+    assert report == json.loads(json.dumps(outputs.report))  # the returned values are the file's
     check = report["online_check"]
     assert check["n_targets"] == 20 and check["feasible_final"] > 0
     assert check["max_endpoint_error"] < 1e-9
+    assert outputs.online_check.n_targets == 20
+    assert outputs.online_check.feasible_final == check["feasible_final"]
     text = chapter4_table([table])
     assert "demonstrations (table)" in text and "| 16     | 16" in text

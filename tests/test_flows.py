@@ -1,52 +1,34 @@
 """The Prefect pipeline on a tiny case: caching, partial re-runs, resume, MLflow, Rerun, Dask.
 
 Five of the bundled table demonstrations in a temporary folder, two generations of three
-optimiser iterations. Prefect's home, its result store and MLflow's store all live in
-temporary folders, set before prefect is imported.
+optimiser iterations. Prefect's home and result store are the session's temporary ones
+(``conftest.py``); each run has its own result store and MLflow store.
 """
 
 from __future__ import annotations
 
-import os
 import shutil
-import sys
-import tempfile
 from pathlib import Path
 
-_TMP = Path(tempfile.mkdtemp(prefix="pcaimit-test-flows-"))
-for _key, _value in {
-    "PREFECT_HOME": str(_TMP / "prefect-home"),
-    "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(_TMP / "prefect-results"),
-    "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
-    "DO_NOT_TRACK": "true",
-    "MLFLOW_DISABLE_TELEMETRY": "true",
-    "PREFECT_LOGGING_LEVEL": "WARNING",
-}.items():
-    os.environ[_key] = _value
-os.environ.pop("PREFECT_API_URL", None)
-os.environ.pop("MLFLOW_TRACKING_URI", None)
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:  # flows/ before it is an installed package
-    sys.path.insert(0, str(REPO))
+import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+from pcaimit_flows.config import PipelineConfig
+from pcaimit_flows.pipeline import PipelineResult, run_pipeline
+from pcaimit_flows.runners import make_task_runner
+from prefect.testing.utilities import prefect_test_harness
+from rerun.chunk import RrdReader
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from mlflow.tracking import MlflowClient  # noqa: E402
-from prefect.testing.utilities import prefect_test_harness  # noqa: E402
-from rerun.chunk import RrdReader  # noqa: E402
+import pcaimit.evolution.generation as generation_module
+from pcaimit.case_study import bundled_demo_folder, run_case, write_case_outputs
+from pcaimit.evolution import EvolutionConfig
+from pcaimit.mocap import read_markers, write_c3d
+from pcaimit.mocap.marker_set import MarkerSet
+from pcaimit.robot import Arm
 
-import flows.pipeline as pipeline_module  # noqa: E402
-from flows.pipeline import PipelineConfig, PipelineResult, run_pipeline  # noqa: E402
-from flows.runners import make_task_runner  # noqa: E402
-from pcaimit.case_study import common_start, demonstration_primitives  # noqa: E402
-from pcaimit.evolution import EvolutionConfig, evolve  # noqa: E402
-from pcaimit.mocap import read_markers, write_c3d  # noqa: E402
-from pcaimit.mocap.marker_set import MarkerSet  # noqa: E402
-from pcaimit.mocap.retargeting import retarget_folder  # noqa: E402
-from pcaimit.robot import Arm  # noqa: E402
-from pcaimit.workspace import find_condition_sets, load_workspace  # noqa: E402
+pytestmark = pytest.mark.pipeline
 
-TABLE = REPO / "data" / "demos" / "table"
+TABLE = bundled_demo_folder("table")
 TINY = EvolutionConfig(max_generations=2, max_iterations=3)
 N_DEMOS = 5
 
@@ -115,9 +97,10 @@ def test_first_run_computes_every_task(runs):
     assert first.states, "no task states recorded"
     assert set(first.states.values()) == {"Completed"}, first.states
     names = set(first.states)
-    assert {f"ingest-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
+    assert {f"read-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {f"retarget-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
-    assert {"plan-generation-1", "select-survivors-1", "plan-generation-2", "export"} <= names
+    assert {"condition-sets", "set-up-case", "export"} <= names
+    assert any(n.startswith("offspring-1-cs") for n in names)
     assert any(n.startswith("offspring-2-cs") for n in names)
     for name in ("database.npz", "database.json", "fig4_3_torque.png", "review.rrd"):
         assert (cfg.outputs / name).is_file(), name
@@ -132,26 +115,35 @@ def test_second_run_is_served_from_the_cache(runs):
     assert_same_database(kept, second.files["database.npz"])
 
 
-def test_flow_gives_the_library_evolution_bit_for_bit(runs):
-    """The flow's generations are :func:`pcaimit.evolution.evolve`, computed in Prefect."""
-    cfg, first, _, _ = runs
-    arm = Arm.default()
-    demos = retarget_folder(cfg.demo_folder, arm)
-    cs = find_condition_sets(load_workspace("table"), arm)
-    ref = evolve(
-        demonstration_primitives(demos, arm),
-        cs,
-        TINY,
-        arm,
-        start=common_start(demos),
-        dt=demos[0].dt,
+def test_flow_and_library_give_the_same_database_and_reports(runs, tmp_path):
+    """The flow is :func:`pcaimit.case_study.run_case` as cached tasks: same database bytes,
+    same generation reports, same report.json but for the wall times."""
+    cfg, first, _, kept = runs
+    seen = []
+    ref = run_case(
+        "table",
+        config=TINY,
+        demos_dir=cfg.demo_folder,
+        on_generation=lambda report, population: seen.append(report),
     )
     got = first.case.evolution
-    assert got.stop_reason == ref.stop_reason
-    assert [r.torque_avg for r in got.reports] == [r.torque_avg for r in ref.reports]
-    P_ref = np.stack([p.p for p in ref.population.primitives])
+    assert got.stop_reason == ref.evolution.stop_reason
+    assert got.reports == ref.evolution.reports
+    P_ref = np.stack([p.p for p in ref.evolution.population.primitives])
     P_got = np.stack([p.p for p in got.population.primitives])
     assert P_ref.tobytes() == P_got.tobytes()
+    outputs = write_case_outputs(ref, tmp_path, n_check=cfg.n_check)
+    assert_same_database(kept, outputs.files["database.npz"])
+
+    def untimed(report: dict) -> dict:
+        out = {k: v for k, v in report.items() if k != "seconds"}
+        out["online_check"] = {k: v for k, v in report["online_check"].items() if k != "median_ms"}
+        return out
+
+    assert untimed(first.outputs.report) == untimed(outputs.report)
+    # the library's callback sees every generation, as the flow's progress does
+    assert [r.generation for r in seen] == list(range(1, len(seen) + 1))
+    assert [r for r in seen if r.accepted > 0] == list(ref.evolution.reports)
 
 
 def test_mlflow_holds_params_metric_history_and_artifacts(runs):
@@ -164,6 +156,7 @@ def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     p = run.data.params
     assert p["case"] == "table" and float(p["lam"]) == TINY.lam and p["components"] == "4"
     assert p["robot"] == Arm.default().name and "+" in p["code_version"]
+    assert p["task_runner"] == "ThreadPoolTaskRunner"
     history = client.get_metric_history(first.run_id, "torque_avg")
     steps = sorted((m.step, m.value) for m in history)
     curve = first.case.torque_curve
@@ -176,7 +169,8 @@ def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     final = run.data.metrics
     assert final["regions"] == len(first.case.database.clusters)
     assert final["primitives"] == len(first.case.evolution.population.primitives)
-    assert final["online_generation_ms"] > 0
+    assert final["online_generation_ms"] == first.outputs.online_check.median_ms > 0
+    assert final["online_feasible_final"] == first.outputs.online_check.feasible_final
     artifacts = {
         a.path
         for folder in ("database", "figures", "recording")
@@ -236,41 +230,40 @@ def test_changing_one_file_reruns_only_what_depends_on_it(harness, tmp_path):
     again = run_pipeline(cfg).states
     for i in range(1, N_DEMOS + 1):
         expected = "Completed" if i == 3 else "Cached"
-        assert again[f"ingest-demo_0{i}.c3d"] == expected, (i, again)
+        assert again[f"read-demo_0{i}.c3d"] == expected, (i, again)
         assert again[f"retarget-demo_0{i}.c3d"] == expected, (i, again)
     assert again["condition-sets"] == "Cached"
-    assert again["demonstration-primitives"] == "Completed"
-    assert again["plan-generation-1"] == "Completed"
+    assert again["set-up-case"] == "Completed"
+    assert again["export"] == "Completed"
 
 
 def test_interrupted_run_resumes_in_the_generation_it_stopped(runs, tmp_path, monkeypatch):
     cfg0, *_, kept = runs
     cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False)
-    real = pipeline_module.select_survivors
+    real = generation_module.select_survivors
 
     def interrupted(population, *args, **kwargs):
-        if population.generation == 1:  # computing generation 2
+        if population.generation == 1:  # the offspring of generation 2 are computed
             raise RuntimeError("killed in generation 2")
         return real(population, *args, **kwargs)
 
-    monkeypatch.setattr(pipeline_module, "select_survivors", interrupted)
+    monkeypatch.setattr(generation_module, "select_survivors", interrupted)
     with pytest.raises(RuntimeError, match="killed in generation 2"):
         run_pipeline(cfg)
     assert not (cfg.outputs / "database.npz").exists(), "a failed run published outputs"
-    monkeypatch.setattr(pipeline_module, "select_survivors", real)
+    assert not list(cfg.out.glob(".*partial*")), "staging folder left behind"
+    monkeypatch.setattr(generation_module, "select_survivors", real)
     states = run_pipeline(cfg).states
-    gen1 = {k: v for k, v in states.items() if k.endswith("-1") or k.startswith("offspring-1-")}
-    assert gen1 and set(gen1.values()) == {"Cached"}, gen1
-    off2 = {k: v for k, v in states.items() if k.startswith("offspring-2-")}
-    assert off2 and set(off2.values()) == {"Cached"}, off2
-    assert states["select-survivors-2"] == "Completed"
+    done = {k: v for k, v in states.items() if k.startswith(("offspring-1-", "offspring-2-"))}
+    assert any(k.startswith("offspring-2-") for k in done), states
+    assert set(done.values()) == {"Cached"}, done
     assert states["export"] == "Completed"
     assert_same_database(kept, cfg.outputs / "database.npz")
 
 
 def test_dask_local_cluster_gives_the_same_database(runs, tmp_path):
     cfg0, *_, kept = runs
-    cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False, task_runner="dask")
+    cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False)
     res = run_pipeline(cfg, task_runner=make_task_runner("dask", workers=2))
     assert set(res.states.values()) == {"Completed"}, "the Dask run must compute, not hit a cache"
     assert_same_database(kept, res.files["database.npz"])

@@ -1,4 +1,5 @@
-"""The readers on real lab recordings (pyomeca test data in ../shared/fixtures/mocap).
+"""The readers on real lab recordings (pyomeca test data, found through
+``PCAIMIT_MOCAP_FIXTURES``; see ``conftest.py``).
 
 Skipped when the fixtures are absent: the project's own tests must not depend on them.
 """
@@ -6,10 +7,10 @@ Skipped when the fixtures are absent: the project's own tests must not depend on
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import NO_LAB_FIXTURES, lab_fixture
 
 from pcaimit.errors import MarkerGapError, MocapFormatError, MocapFormatWarning
 from pcaimit.mocap import (
@@ -23,12 +24,11 @@ from pcaimit.mocap import (
     write_trc,
 )
 
-FIXTURES = Path(__file__).resolve().parents[1].parent / "shared" / "fixtures" / "mocap"
-C3D = FIXTURES / "markers_analogs.c3d"
-TRC = FIXTURES / "markers.trc"
-CSV = FIXTURES / "markers.csv"
+C3D = lab_fixture("markers_analogs.c3d")
+TRC = lab_fixture("markers.trc")
+CSV = lab_fixture("markers.csv")
 
-pytestmark = pytest.mark.skipif(not C3D.is_file(), reason=f"no lab fixtures at {FIXTURES}")
+pytestmark = pytest.mark.skipif(not C3D.is_file(), reason=NO_LAB_FIXTURES)
 
 
 @pytest.fixture(scope="module")

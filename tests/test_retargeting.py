@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import NO_LAB_FIXTURES, lab_fixture
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -38,7 +39,7 @@ from pcaimit.time_normalisation import resample
 
 REPO = Path(__file__).resolve().parents[1]
 DEMOS = REPO / "data" / "demos"
-LAB_C3D = REPO.parent / "shared" / "fixtures" / "mocap" / "markers_analogs.c3d"
+LAB_C3D = lab_fixture("markers_analogs.c3d")
 NAMES = ("SHOULDER", "ELBOW", "WRIST", "THUMB", "PINKY")
 EXACT = RetargetConfig(smoothing=None, tolerance=1e-12, cost_tolerance=0.0)
 
@@ -368,7 +369,7 @@ def test_folder_without_files_is_an_error(arm, tmp_path):
 
 
 # ----------------------------------------------------------------------------- real lab file
-@pytest.mark.skipif(not LAB_C3D.is_file(), reason=f"no lab fixture at {LAB_C3D}")
+@pytest.mark.skipif(not LAB_C3D.is_file(), reason=NO_LAB_FIXTURES)
 def test_real_lab_recording_retargets(arm):
     rec = read_markers(LAB_C3D)
     forward = np.nanmean(rec.marker("Daphnee:STER") - rec.marker("Daphnee:T1"), axis=0)

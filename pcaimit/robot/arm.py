@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError, UnreachableTargetError
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_dynamics import joint_torques
@@ -35,7 +36,7 @@ from pcaimit.validation import check_array, check_finite, check_positive
 __all__ = ["DEFAULT_URDF", "HRP2_JOINTS", "HRP2_REST_POSTURE", "Arm", "ArmPoints"]
 
 #: The bundled HRP-2-like right arm (``<repo>/data/robots/``).
-DEFAULT_URDF = Path(__file__).resolve().parents[2] / "data" / "robots" / "hrp2_right_arm.urdf"
+DEFAULT_URDF = bundled_path("robots", "hrp2_right_arm.urdf")
 #: Its joints: shoulder pitch, roll, yaw; elbow pitch; wrist yaw, pitch, roll.
 HRP2_JOINTS = (
     "r_shoulder_pitch",
@@ -122,6 +123,18 @@ class Arm:
             _rebuild_arm,
             (self._model, self._frame_ids, np.array(self._rest), self._name),
         )
+
+    def digest(self) -> str:
+        """SHA-256 (hex) of what defines the arm: its Pinocchio model, the frames of the
+        roles, the rest posture and the name. Equal arms give equal digests (a cache key)."""
+        import hashlib
+        import pickle
+
+        h = hashlib.sha256(pickle.dumps(self._model))
+        h.update(repr(sorted(self._frame_ids.items())).encode())
+        h.update(np.ascontiguousarray(self._rest, dtype=np.float64).tobytes())
+        h.update(self._name.encode())
+        return h.hexdigest()
 
     def _buffer(self) -> pin.Data:
         """This thread's Pinocchio data (Pinocchio writes its results into it, so threads

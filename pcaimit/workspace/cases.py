@@ -10,12 +10,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import NameNotFoundError, PcaimitError
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["CASES_DIR", "case_names", "load_workspace"]
 
-CASES_DIR = Path(__file__).resolve().parents[2] / "data" / "workspaces"
+CASES_DIR = bundled_path("workspaces")
 
 
 def case_names() -> tuple[str, ...]:

@@ -1,10 +1,11 @@
-"""Content fingerprints of task inputs, and the code version: the cache keys of the pipeline.
+"""Cache keys of the pipeline's tasks: the content of their inputs and the code version.
 
 Prefect's default input hashing pickles the arguments, so the memory layout of an array,
-its write flag or a float's history change the key (ECOSYSTEM.md). Here every input is
-reduced to the bytes that define it: arrays by dtype, shape and C-order data, files by
-their absolute path and their content, dataclasses field by field, the arm by its
-Pinocchio model. The code version hashes the source of ``pcaimit/`` and of the task bodies (plus
+its write flag or a float's history change the key. Here every input is reduced to the
+bytes that define it: arrays by dtype, shape and C-order data, files by their absolute path
+and their content, dataclasses field by field, the arm by :meth:`pcaimit.robot.Arm.digest`,
+a :func:`functools.partial` by its function's qualified name and its arguments. The code
+version hashes the source of ``pcaimit`` and of the task bodies (plus
 ``pcaimit.__version__``), so a change of the code that computes results invalidates the
 cached ones.
 """
@@ -12,46 +13,39 @@ cached ones.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
-import pickle
 from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from prefect.context import TaskRunContext
 
 import pcaimit
 from pcaimit.robot import Arm
 
-__all__ = ["code_version", "file_digest", "fingerprint"]
+__all__ = ["CACHED", "code_version", "content_key", "fingerprint"]
 
 _PCAIMIT = Path(pcaimit.__file__).resolve().parent
-_FLOWS = Path(__file__).resolve().parent
+_HERE = Path(__file__).resolve().parent
 
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
     """``"<pcaimit version>+<12 hex digits>"``: the version and a hash of the sources that
-    produce cached results (``pcaimit/**/*.py``, ``flows/pipeline.py``,
-    ``flows/fingerprint.py``; relative path, then content)."""
+    produce cached results (``pcaimit/**/*.py``, this module and the task bodies; relative
+    path, then content)."""
     h = hashlib.sha256()
-    files = [*sorted(_PCAIMIT.rglob("*.py")), _FLOWS / "pipeline.py", _FLOWS / "fingerprint.py"]
-    for path in files:
-        rel = path.relative_to(_PCAIMIT.parent).as_posix()
+    sources = {f"pcaimit/{p.relative_to(_PCAIMIT).as_posix()}": p for p in _PCAIMIT.rglob("*.py")}
+    for name in ("tasks.py", "cache_keys.py"):
+        sources[f"pcaimit_flows/{name}"] = _HERE / name
+    for rel in sorted(sources):
         h.update(f"{rel}\0".encode())
-        h.update(path.read_bytes())
+        h.update(sources[rel].read_bytes())
         h.update(b"\0")
     return f"{pcaimit.__version__}+{h.hexdigest()[:12]}"
-
-
-def file_digest(path: Path) -> str:
-    """SHA-256 of a file's content (hex)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _feed(h: Any, obj: Any) -> None:
@@ -72,14 +66,15 @@ def _feed(h: Any, obj: Any) -> None:
         p = obj.resolve()
         h.update(f"path:{p.as_posix()}\0".encode())
         if p.is_file():
-            h.update(f"sha256:{file_digest(p)}\0".encode())
+            with open(p, "rb") as fh:
+                h.update(f"sha256:{hashlib.file_digest(fh, 'sha256').hexdigest()}\0".encode())
     elif isinstance(obj, Arm):
-        model, frame_ids, rest, name = obj.__reduce__()[1]
-        h.update(b"arm\0")
-        h.update(hashlib.sha256(pickle.dumps(model)).digest())
-        _feed(h, dict(frame_ids))
-        _feed(h, np.asarray(rest))
-        _feed(h, name)
+        h.update(f"arm:{obj.digest()}\0".encode())
+    elif isinstance(obj, functools.partial):
+        func = obj.func
+        h.update(f"partial:{func.__module__}.{func.__qualname__}\0".encode())
+        _feed(h, obj.args)
+        _feed(h, dict(obj.keywords))
     elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         h.update(f"dataclass:{type(obj).__module__}.{type(obj).__qualname__}\0".encode())
         for f in dataclasses.fields(obj):
@@ -109,3 +104,16 @@ def fingerprint(*objs: Any) -> str:
     for obj in objs:
         _feed(h, obj)
     return h.hexdigest()
+
+
+def content_key(context: TaskRunContext, parameters: dict[str, Any]) -> str:
+    """Cache key of a task run: task name, code version and the content of every parameter."""
+    return f"{context.task.name}-{fingerprint(code_version(), context.task.name, parameters)}"
+
+
+#: Task options of every cached task: the key above, results kept, never expiring.
+CACHED: dict[str, Any] = {
+    "cache_key_fn": content_key,
+    "persist_result": True,
+    "cache_expiration": None,
+}

@@ -1,0 +1,55 @@
+"""``pcaimit generate``: one reaching motion from a database, optionally re-planned mid-way
+(Eq. 2.13), written as CSV and as a Rerun recording."""
+
+from __future__ import annotations
+
+import argparse
+
+from .parser import UsageError
+
+__all__ = ["generate_command"]
+
+
+def generate_command(args: argparse.Namespace) -> int:
+    """Generate, print one line about the motion and where it was written."""
+    import numpy as np
+
+    from pcaimit.database import MotionDatabase, write_motion_csv
+
+    if (args.change_at is None) != (args.new_target is None):
+        raise UsageError("pcaimit generate: error: --change-at and --new-target go together")
+    db = MotionDatabase.load(args.db)
+    first = db.generate(np.array(args.target), q_E=args.q_e, nearest=args.nearest)
+    motion = first
+    if args.change_at is not None:
+        if not 0.0 <= args.change_at <= float(first.t[-1]):
+            raise UsageError(
+                f"pcaimit generate: error: --change-at {args.change_at:g} s is outside the "
+                f"motion (0 .. {first.t[-1]:g} s)"
+            )
+        motion = db.replan(first, args.change_at, np.array(args.new_target), nearest=args.nearest)
+    if args.csv is not None:
+        write_motion_csv(args.csv, motion, db.arm.joint_names)
+    if args.rrd is not None:
+        from ..recording import record_motion
+
+        record_motion(
+            motion,
+            db,
+            args.rrd,
+            first=first if motion is not first else None,
+            change_at=args.change_at,
+        )
+    end = motion.p[-1]
+    n_bad = len(motion.unreachable_frames)
+    print(
+        f"motion to ({end[0]:.3f}, {end[1]:.3f}, {end[2]:.3f}) m, q_E {end[3]:.3f} rad: region "
+        f"{motion.region}{' (nearest)' if motion.outside_workspace else ''}, "
+        f"{'feasible' if motion.feasible else f'{n_bad} frames unreachable'}"
+        f", torque cost {motion.torque_cost:.3f} N^2 m^2 s, {len(motion.t)} steps of "
+        f"{db.dt:g} s"
+    )
+    for flag, path in (("csv", args.csv), ("rrd", args.rrd)):
+        if path is not None:
+            print(f"  {flag}: {path}" + (f"  (view: rerun {path})" if flag == "rrd" else ""))
+    return 0

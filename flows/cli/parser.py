@@ -1,0 +1,74 @@
+"""The argument parser of the ``pcaimit`` command (``run``, ``generate``, ``compare``).
+
+Bad arguments raise :class:`UsageError` (one line, exit status 2) instead of argparse's
+usage dump.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import NoReturn
+
+__all__ = ["UsageError", "build_parser"]
+
+
+class UsageError(Exception):
+    """A bad argument or bad input data: one line on stderr, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (argparse prints the usage as well)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: error: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every subcommand."""
+    p = _Parser(prog="pcaimit", description="Imitation learning of arm motions with PCA.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="the pipeline: demonstrations to a clustered database")
+    run.add_argument(
+        "--case",
+        nargs="+",
+        default=["table"],
+        help="table, shelf, or a workspace JSON file (several: run one after the other)",
+    )
+    run.add_argument("--demos", type=Path, help="folder of capture files (default: bundled)")
+    run.add_argument("--pattern", default="*.c3d", help="glob of the capture files (*.c3d)")
+    run.add_argument("--robot", type=Path, help="robot JSON: urdf, joints, frames (see README)")
+    run.add_argument(
+        "--marker-map", type=Path, help="JSON: labels of shoulder, elbow, wrist, thumb, pinky"
+    )
+    run.add_argument("--task-runner", choices=["threads", "processes", "dask"], default="threads")
+    run.add_argument("--workers", type=int, help="threads / processes / local Dask workers")
+    run.add_argument("--dask-address", help="scheduler of a Dask cluster, tcp://host:8786")
+    run.add_argument("--max-generations", type=int)
+    run.add_argument("--max-iterations", type=int, help="optimiser iterations per offspring")
+    run.add_argument("--lam", type=float, help="ridge parameter of Eq. 2.10")
+    run.add_argument("--radius", type=float, help="parent radius [m]")
+    run.add_argument("--seed", type=int, default=0, help="seed of the recorded motions' targets")
+    run.add_argument("--n-check", type=int, default=200, help="targets of the online check")
+    run.add_argument("--out", type=Path, default=Path("runs"))
+    run.add_argument("--store", type=Path, help="Prefect result store (the cache)")
+    run.add_argument("--no-track", action="store_true", help="no MLflow run")
+    run.add_argument("--no-record", action="store_true", help="no Rerun recording")
+
+    gen = sub.add_parser("generate", help="one reaching motion from a database")
+    gen.add_argument("--db", type=Path, required=True, help="database .npz (pcaimit run)")
+    gen.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
+    gen.add_argument("--q-e", type=float, help="elbow elevation at the target [rad]")
+    gen.add_argument("--nearest", action="store_true", help="outside: use the nearest region")
+    gen.add_argument("--change-at", type=float, metavar="T", help="re-plan at T [s] (Eq. 2.13)")
+    gen.add_argument("--new-target", type=float, nargs=3, metavar=("X", "Y", "Z"))
+    gen.add_argument("--csv", type=Path, help="write t, x, y, z, q_E and the joint angles")
+    gen.add_argument("--rrd", type=Path, help="write a Rerun recording of the motion")
+
+    cmp_ = sub.add_parser("compare", help="LASA comparison with DMP, ProMP, GMR (MLflow runs)")
+    cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"))
+    cmp_.add_argument("--shapes", nargs="+", default=["Sshape", "WShape"])
+    cmp_.add_argument("--quick", action="store_true", help="small, fast configuration")
+    cmp_.add_argument("--no-track", action="store_true", help="no MLflow runs")
+    return p

@@ -1,0 +1,179 @@
+"""``pcaimit run``: validated pipeline configurations from the arguments, then the flow.
+
+Everything that can be checked without Prefect is checked first (arguments, robot, marker
+map, workspace, every capture file), so that bad input exits with one line before any
+server starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import logging
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from .parser import UsageError
+
+__all__ = ["run_command"]
+
+
+def _require(modules: dict[str, str]) -> None:
+    """Raise :class:`UsageError` naming the extra to install if a module is missing."""
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        extras = sorted({modules[m] for m in missing})
+        raise UsageError(
+            f"pcaimit: error: this command needs {', '.join(missing)}; install them with "
+            f"pip install 'pcaimit[{','.join(extras)}]'"
+        )
+
+
+def _read_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"{path}: cannot read the {what} JSON ({exc})") from None
+
+
+def _marker_map(path: Path | None) -> Any:
+    """The marker map of ``--marker-map`` (default :data:`DEFAULT_MARKER_MAP`)."""
+    from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
+
+    if path is None:
+        return DEFAULT_MARKER_MAP
+    raw = _read_json(path, "marker map")
+    if not isinstance(raw, dict):
+        raise UsageError(f"{path}: expected a JSON object of labels")
+    try:
+        fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+        return MarkerMap(**fields)
+    except TypeError as exc:
+        raise UsageError(f"{path}: {exc}") from None
+
+
+def pipeline_configs(args: argparse.Namespace) -> list[Any]:
+    """Validated :class:`~pcaimit_flows.config.PipelineConfig` per ``--case``.
+
+    Raises:
+        UsageError, PcaimitError: a bad argument or bad input (one line, exit status 2).
+    """
+    from pcaimit.case_study import read_demonstrations
+    from pcaimit.evolution import EvolutionConfig
+    from pcaimit.workspace import load_workspace
+
+    from ..config import PipelineConfig, RobotSpec
+    from ..runners import make_task_runner
+
+    make_task_runner(args.task_runner, workers=args.workers, dask_address=args.dask_address)
+    changes = {
+        k: v
+        for k, v in {
+            "max_generations": args.max_generations,
+            "max_iterations": args.max_iterations,
+            "lam": args.lam,
+            "radius": args.radius,
+        }.items()
+        if v is not None
+    }
+    evolution = replace(EvolutionConfig(), **changes)
+    robot = RobotSpec()
+    if args.robot is not None:
+        raw = _read_json(args.robot, "robot")
+        if not isinstance(raw, dict):
+            raise UsageError(f"{args.robot}: expected a JSON object")
+        robot = RobotSpec.from_dict(raw, base=args.robot.parent)
+    robot.build()  # a misspelt joint or frame fails here, before any server starts
+    marker_map = _marker_map(args.marker_map)
+    if len(args.case) > 1 and args.demos is not None:
+        raise UsageError("pcaimit run: error: --demos needs a single --case")
+    configs = []
+    for case in args.case:
+        load_workspace(case)
+        cfg = PipelineConfig(
+            case=case,
+            demos_dir=args.demos,
+            pattern=args.pattern,
+            evolution=evolution,
+            robot=robot,
+            marker_map=marker_map,
+            out=args.out,
+            store=args.store,
+            seed=args.seed,
+            n_check=args.n_check,
+            track=not args.no_track,
+            record=not args.no_record,
+        )
+        read_demonstrations(cfg.demo_files(), cfg.marker_map)
+        configs.append(cfg)
+    return configs
+
+
+def summary(res: Any, wall: float) -> str:
+    """The lines printed at the end of a run: counts, where the outputs are, how to view."""
+    case = res.case
+    ev = case.evolution
+    db = res.files.get("database.npz")
+    rrd = res.files.get("review.rrd")
+    lines = [
+        f"[{case.case}] {len(case.demos)} demonstrations, {case.condition_sets.n_reachable} "
+        f"reachable condition sets, {len(ev.reports)} generations ({ev.stop_reason}), "
+        f"{len(ev.population.primitives)} primitives, {len(case.database.clusters)} regions; "
+        f"{res.n_cached} of {len(res.states)} tasks from the cache; {wall:.1f} s",
+        f"  database:  {db} (manifest {db.with_suffix('.json') if db else '-'})",
+        f"  figures:   {', '.join(str(p) for n, p in res.files.items() if n.endswith('.png'))}",
+    ]
+    if rrd is not None:
+        lines.append(f"  recording: {rrd}  (view: rerun {rrd})")
+    if res.run_id is not None:
+        lines.append(
+            f"  MLflow:    run {res.run_id} in experiment pcaimit-{case.case} at "
+            f"{res.tracking_uri}  (view: mlflow ui --backend-store-uri {res.tracking_uri})"
+        )
+    lines.append(f"  online generation: {res.online_ms:.2f} ms per target (median)")
+    return "\n".join(lines)
+
+
+def quiet_mlflow() -> None:
+    """MLflow configures its logger when imported; keep its INFO lines (store migration)
+    out of the progress display."""
+    import mlflow  # noqa: F401
+
+    logging.getLogger("mlflow").setLevel(logging.WARNING)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``pcaimit run``: every case in turn, on one Prefect server."""
+    needed = {"prefect": "pipeline", "rich": "pipeline"}
+    if not args.no_track:
+        needed["mlflow"] = "pipeline"
+    if not args.no_record:
+        needed["rerun"] = "pipeline"
+    if args.task_runner == "dask":
+        needed["prefect_dask"] = "pipeline"
+    _require(needed)
+    configs = pipeline_configs(args)
+    if any(c.track for c in configs):
+        quiet_mlflow()
+    from ..environment import prefect_server
+    from ..pipeline import run_pipeline
+    from ..progress import observe
+    from ..runners import make_task_runner
+    from .bars import Bars
+
+    with prefect_server():
+        logging.getLogger("distributed").setLevel(logging.WARNING)
+        for cfg in configs:
+            runner = make_task_runner(
+                args.task_runner, workers=args.workers, dask_address=args.dask_address
+            )
+            t0 = time.perf_counter()
+            with Bars(cfg.name) as bars:
+                observe(bars)
+                res = run_pipeline(cfg, task_runner=runner)
+                bars.finish_generations()
+            print(summary(res, time.perf_counter() - t0), flush=True)
+    return 0

@@ -1,0 +1,151 @@
+"""What a pipeline run depends on: the robot (:class:`RobotSpec`) and :class:`PipelineConfig`.
+
+Both are frozen and validated on creation, so that a bad argument fails before the Prefect
+server starts. Neither imports prefect, mlflow or rerun.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pcaimit.case_study import bundled_demo_folder, case_name, find_capture_files
+from pcaimit.errors import InvalidValueError
+from pcaimit.evolution import EvolutionConfig
+from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
+from pcaimit.mocap.retargeting import RetargetConfig
+from pcaimit.robot import Arm
+
+__all__ = ["PipelineConfig", "RobotSpec"]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A 7-DOF arm from a URDF (:meth:`pcaimit.robot.Arm.from_urdf`); ``urdf=None`` is the
+    bundled HRP-2-like arm (:meth:`Arm.default`).
+
+    Attributes:
+        urdf: the URDF file.
+        joints: the 7 revolute joints, shoulder to wrist.
+        shoulder, elbow, wrist: frames at the shoulder centre, on the elbow axis, at the
+            wrist centre.
+        thumb, pinky: frames on the hand (needed by the retargeting, Eq. A.2).
+        rest_posture: 7 angles in [rad], or ``None`` for zeros clipped into the limits.
+    """
+
+    urdf: Path | None = None
+    joints: tuple[str, ...] = ()
+    shoulder: str = "shoulder"
+    elbow: str = "elbow"
+    wrist: str = "wrist"
+    thumb: str | None = "thumb"
+    pinky: str | None = "pinky"
+    rest_posture: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.urdf is not None and len(self.joints) != 7:
+            raise InvalidValueError(
+                f"robot {self.urdf}: expected 7 arm joints, got {len(self.joints)}"
+            )
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any], base: Path = Path()) -> RobotSpec:
+        """From a JSON object (``urdf`` relative to ``base``)."""
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(raw) - known)
+        if unknown:
+            raise InvalidValueError(f"robot: unknown fields {unknown}; expected {sorted(known)}")
+        urdf = raw.get("urdf")
+        rest = raw.get("rest_posture")
+        return cls(
+            urdf=None if urdf is None else base / str(urdf),
+            joints=tuple(str(j) for j in raw.get("joints", ())),
+            shoulder=str(raw.get("shoulder", "shoulder")),
+            elbow=str(raw.get("elbow", "elbow")),
+            wrist=str(raw.get("wrist", "wrist")),
+            thumb=raw.get("thumb", "thumb"),
+            pinky=raw.get("pinky", "pinky"),
+            rest_posture=None if rest is None else tuple(float(v) for v in rest),
+        )
+
+    def build(self) -> Arm:
+        """The :class:`Arm`."""
+        if self.urdf is None:
+            return Arm.default()
+        return Arm.from_urdf(
+            self.urdf,
+            joints=self.joints,
+            shoulder=self.shoulder,
+            elbow=self.elbow,
+            wrist=self.wrist,
+            thumb=self.thumb,
+            pinky=self.pinky,
+            rest_posture=self.rest_posture,
+        )
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """Everything a pipeline run depends on (validated on creation).
+
+    Attributes:
+        case: ``"table"``, ``"shelf"`` or a workspace JSON file
+            (:func:`pcaimit.workspace.load_workspace`).
+        demos_dir: folder of capture files; default the bundled demonstrations of the case.
+        pattern: glob of the capture files in ``demos_dir``.
+        evolution: settings of the evolution (Chapter 3).
+        retargeting: settings of the retargeting (Section 3.1).
+        marker_map: labels of the five arm points in the capture files.
+        robot: the arm.
+        out: outputs go to ``out/<case name>/`` (database, figures, report, recording).
+        store: Prefect's result store (the cache); default ``.pcaimit/prefect/results``
+            under the working directory.
+        seed: seed of the random targets of the motions in the recording.
+        n_check: targets of the online check (:func:`pcaimit.case_study.online_check`).
+        track: log the run to MLflow (:mod:`pcaimit_flows.tracking`).
+        tracking_uri: MLflow tracking URI; default ``MLFLOW_TRACKING_URI`` or
+            ``sqlite:///mlflow.db`` in the working directory.
+        record: write the Rerun recording ``review.rrd``.
+    """
+
+    case: str = "table"
+    demos_dir: Path | None = None
+    pattern: str = "*.c3d"
+    evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
+    retargeting: RetargetConfig = field(default_factory=RetargetConfig)
+    marker_map: MarkerMap = DEFAULT_MARKER_MAP
+    robot: RobotSpec = field(default_factory=RobotSpec)
+    out: Path = Path("runs")
+    store: Path | None = None
+    seed: int = 0
+    n_check: int = 200
+    track: bool = True
+    tracking_uri: str | None = None
+    record: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.case:
+            raise InvalidValueError("case: expected 'table', 'shelf' or a workspace JSON file")
+        if self.n_check < 1:
+            raise InvalidValueError(f"n_check: expected >= 1, got {self.n_check!r}")
+
+    @property
+    def name(self) -> str:
+        """The case's name: ``case`` itself, or the stem of a workspace file."""
+        return case_name(self.case)
+
+    @property
+    def demo_folder(self) -> Path:
+        """``demos_dir`` or the bundled demonstrations of the case."""
+        return self.demos_dir if self.demos_dir is not None else bundled_demo_folder(self.name)
+
+    def demo_files(self) -> list[Path]:
+        """The capture files, sorted by name (absolute paths; see
+        :func:`pcaimit.case_study.find_capture_files`)."""
+        return find_capture_files(self.demo_folder, self.pattern)
+
+    @property
+    def outputs(self) -> Path:
+        """``out/<name>``."""
+        return self.out / self.name
