@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pcaimit.case_study import DEMOS_DIR, common_start
+from pcaimit.case_study import bundled_demo_folder, common_start
 from pcaimit.database import MotionDatabase
 from pcaimit.mocap.retargeting import retarget_folder
 from pcaimit.robot import Arm
@@ -33,7 +33,7 @@ def load_or_build(case: str, arm: Arm) -> MotionDatabase:
         print(f"database: {path}")
         return MotionDatabase.load(path, arm)
     print("database: demonstrations only (no runs/<case>/database.npz yet)")
-    demos = retarget_folder(DEMOS_DIR / case, arm)
+    demos = retarget_folder(bundled_demo_folder(case), arm)
     P = np.stack([d.p for d in demos])
     return MotionDatabase.from_primitives(
         P, load_workspace(case), start=common_start(demos), dt=demos[0].dt, arm=arm
