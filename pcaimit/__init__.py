@@ -12,6 +12,7 @@ from pcaimit.errors import (
     DegenerateDataError,
     InvalidValueError,
     MarkerGapError,
+    MarkerMapFormatError,
     MarkerNotFoundError,
     MocapFormatError,
     NameNotFoundError,
@@ -23,6 +24,7 @@ from pcaimit.errors import (
     TimeOutOfRangeError,
     TooFewDemonstrationsError,
     UnreachableTargetError,
+    WorkspaceFormatError,
 )
 from pcaimit.reconstruction import MotionBasis
 
@@ -33,6 +35,7 @@ __all__ = [
     "DegenerateDataError",
     "InvalidValueError",
     "MarkerGapError",
+    "MarkerMapFormatError",
     "MarkerNotFoundError",
     "MocapFormatError",
     "MotionBasis",
@@ -45,5 +48,6 @@ __all__ = [
     "TimeOutOfRangeError",
     "TooFewDemonstrationsError",
     "UnreachableTargetError",
+    "WorkspaceFormatError",
     "__version__",
 ]

@@ -116,8 +116,11 @@ def test_tampered_array_fails_its_checksum(saved):
         arrays[key] = arrays[key] + 1e-12
 
     _rewrite(saved, change_arrays=tamper)
-    with pytest.raises(DatabaseFormatError, match=r"array 'region\d{3}/mean' fails its checksum"):
+    with pytest.raises(DatabaseFormatError) as info:
         MotionDatabase.load(saved)
+    key = info.value.field
+    assert key is not None and key.endswith("/mean") and info.value.path == saved
+    assert str(info.value) == f"{saved}: array {key!r} fails its checksum (tampered?)"
 
 
 def test_newer_schema_is_refused(saved):
@@ -143,8 +146,9 @@ def test_missing_manifest_and_wrong_robot(saved, tmp_path, arm):
         MotionDatabase.load(bare)
     _rewrite(saved, change_manifest=lambda m: m["robot"].update(joints=["a"] * 7))
     # the checksums still hold, the robot does not
-    with pytest.raises(DatabaseFormatError, match=r"written for joints \['a'"):
+    with pytest.raises(DatabaseFormatError, match=r"written for joints \['a'") as info:
         MotionDatabase.load(saved, arm)
+    assert info.value.field == "robot.joints"
 
 
 def test_a_failed_write_leaves_the_old_file_intact(database, saved, monkeypatch):
@@ -191,6 +195,27 @@ def test_unreachable_frames_are_reported_not_hidden(database):
     assert not m.feasible and m.unreachable_frames
     assert np.all(np.isnan(m.q[list(m.unreachable_frames)]))
     assert np.isnan(m.torque_cost)
+
+
+def test_unreachable_frames_come_from_the_error_not_a_new_solve(database, arm, monkeypatch):
+    target, q_E = [0.3, -0.15, -0.25], 2.5
+    rest = arm.rest_posture
+    reference = database.generate(target, q_E=q_E)
+    # what the frames must be: the frames of the one continuous IK solve that fail
+    expected = np.flatnonzero(~arm.reachable(reference.p, rest))
+    assert expected.size and reference.unreachable_frames == tuple(expected.tolist())
+    good = np.setdiff1d(np.arange(reference.p.shape[0]), expected)
+    np.testing.assert_array_equal(
+        reference.q[good], arm.ik(reference.p[good], rest, continuous=False)
+    )
+
+    def no_second_solve(*args, **kwargs):
+        raise AssertionError("MotionDatabase re-solved the IK to find the failing frames")
+
+    monkeypatch.setattr(type(arm), "reachable", no_second_solve)
+    m = database.generate(target, q_E=q_E)
+    assert m.unreachable_frames == reference.unreachable_frames
+    np.testing.assert_array_equal(m.q, reference.q)
 
 
 def test_replan_continues_to_the_new_target(database, arm):

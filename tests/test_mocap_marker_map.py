@@ -110,9 +110,10 @@ def test_missing_labels_all_named_with_the_file_labels():
     with pytest.raises(MarkerNotFoundError) as info:
         DEFAULT_MARKER_MAP.resolve(m)
     assert str(info.value) == (
-        "lab.c3d: the marker map needs ['ELBOW', 'PINKY'], not in the file; the file has "
-        "['SHOULDER', 'WRIST', 'THUMB']"
+        "lab.c3d: no markers ['ELBOW', 'PINKY']; the file has ['SHOULDER', 'WRIST', 'THUMB']"
     )
+    assert info.value.missing == ("ELBOW", "PINKY") and info.value.name == "ELBOW"
+    assert info.value.valid == ("SHOULDER", "WRIST", "THUMB") and not info.value.matches
 
 
 def test_nan_propagates_through_midpoints():

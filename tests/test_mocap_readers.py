@@ -283,8 +283,11 @@ def test_required_marker_removed(tmp_path):
         read_arm_markers(path)
     message = str(info.value)
     assert str(path) in message
-    assert "needs ['ELBOW']" in message
-    assert "the file has ['SHOULDER', 'WRIST', 'THUMB', 'PINKY']" in message
+    assert (
+        message
+        == f"{path}: no marker 'ELBOW'; the file has ['SHOULDER', 'WRIST', 'THUMB', 'PINKY']"
+    )
+    assert info.value.missing == ("ELBOW",) and info.value.file == path
 
 
 def test_long_gap_raises_naming_file_marker_frames(tmp_path):
@@ -298,6 +301,8 @@ def test_long_gap_raises_naming_file_marker_frames(tmp_path):
         f"{path}: marker 'ELBOW' has a 12-frame gap at frames 30-41 (t = 0.60-0.82 s), "
         "longer than max_gap = 10 frames"
     )
+    err = info.value
+    assert (err.file, err.marker, err.frames, err.max_gap) == (path, "ELBOW", range(30, 42), 10)
     arm = read_arm_markers(path, max_gap=12)
     assert not np.isnan(arm.stacked()).any()
 

@@ -56,10 +56,15 @@ def test_inverse_jacobian_is_the_derivative_of_the_inverse_kinematics(arm, traje
 
 def test_straight_arm_is_reported(arm):
     q = np.zeros((3, 7))
-    with pytest.raises(
-        UnreachableTargetError, match=r"frame 0: the augmented position is singular"
-    ):
+    q[1] = arm.rest_posture  # a bent arm in the middle: only frames 0 and 2 are singular
+    with pytest.raises(UnreachableTargetError) as info:
         inverse_augmented_jacobian(arm, q)
+    err = info.value
+    assert err.frames == (0, 2) and err.n_targets == 3 and err.source == "augmented Jacobian"
+    assert str(err).startswith(
+        "augmented Jacobian: frame 0 is unreachable: the augmented position is singular"
+    )
+    assert str(err).endswith("; 2 of 3 target(s) unreachable")
 
 
 def test_screw_jacobian_equals_pinocchio_frame_jacobian(arm, trajectory):

@@ -176,10 +176,13 @@ def test_misspelt_joint_lists_valid_names() -> None:
             DEFAULT_URDF, joints=joints, shoulder="shoulder", elbow="elbow", wrist="wrist"
         )
     assert str(info.value) == (
-        "joint 'r_elbow_pich' is not a joint of the model; valid joint names: r_elbow_pitch, "
+        "joint 'r_elbow_pich' not found in the model; valid: r_elbow_pitch, "
         "r_shoulder_pitch, r_shoulder_roll, r_shoulder_yaw, r_wrist_pitch, r_wrist_roll, "
         "r_wrist_yaw"
     )
+    err = info.value
+    assert (err.kind, err.name, err.where) == ("joint", "r_elbow_pich", "the model")
+    assert "r_elbow_pitch" in err.valid and "r_elbow_pich" not in err.valid
 
 
 def test_misspelt_frame_lists_valid_names(second_arm_path: Path) -> None:
@@ -188,8 +191,9 @@ def test_misspelt_frame_lists_valid_names(second_arm_path: Path) -> None:
             second_arm_path, joints=SECOND_JOINTS, shoulder="sh_c", elbow="el_c", wrist="wr_C"
         )
     message = str(info.value)
-    assert message.startswith("wrist frame 'wr_C' is not a frame of the model; valid frame names: ")
+    assert message.startswith("wrist frame 'wr_C' not found in the model; valid: ")
     assert ", wr_c," in message and "el_c" in message
+    assert info.value.kind == "wrist frame" and "wr_c" in info.value.valid
 
 
 def test_unknown_point() -> None:
@@ -199,9 +203,9 @@ def test_unknown_point() -> None:
     with pytest.raises(NameNotFoundError) as info:
         arm.position(np.zeros(7), "thumb")
     assert str(info.value) == (
-        "point 'thumb' is not defined for arm 'hrp2_right_arm'; valid points: shoulder, "
-        "elbow, wrist"
+        "point 'thumb' not found in arm 'hrp2_right_arm'; valid: shoulder, elbow, wrist"
     )
+    assert info.value.valid == ("shoulder", "elbow", "wrist")
 
 
 def test_structure_errors() -> None:

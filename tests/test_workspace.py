@@ -7,7 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from pcaimit import InvalidValueError, NameNotFoundError, PcaimitError, TargetOutsideWorkspaceError
+from pcaimit import (
+    InvalidValueError,
+    NameNotFoundError,
+    TargetOutsideWorkspaceError,
+    WorkspaceFormatError,
+)
 from pcaimit.workspace import Workspace, case_names, find_condition_sets, load_workspace
 
 
@@ -110,14 +115,17 @@ def test_bad_workspaces_and_files(tmp_path):
         Workspace("w", (0, 0, 0), (0.25, 0.1, 0.1))
     with pytest.raises(InvalidValueError, match="is below lower"):
         Workspace("w", (0, 0, 0), (-0.1, 0.1, 0.1))
-    with pytest.raises(
-        NameNotFoundError, match="workspace case 'desk' not found; bundled cases: shelf, table"
-    ):
+    with pytest.raises(NameNotFoundError) as info:
         load_workspace("desk")
+    assert str(info.value) == "workspace case 'desk' not found; valid: shelf, table"
+    assert info.value.valid == ("shelf", "table")
     bad = tmp_path / "w.json"
     bad.write_text(json.dumps({"name": "w", "lower": [0, 0, 0]}))
-    with pytest.raises(PcaimitError, match=r"w.json: missing field 'upper'"):
+    with pytest.raises(WorkspaceFormatError) as info:
         load_workspace(bad)
+    assert str(info.value) == f"{bad}: missing field 'upper'"
+    assert (info.value.path, info.value.field) == (bad, "upper")
+    assert isinstance(info.value, ValueError)
     bad.write_text("{not json")
-    with pytest.raises(PcaimitError, match="w.json: cannot read the workspace file"):
+    with pytest.raises(WorkspaceFormatError, match="w.json: cannot read the workspace file"):
         load_workspace(bad)

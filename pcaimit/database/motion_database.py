@@ -131,8 +131,9 @@ class MotionDatabase:
             q = self.arm.ik(p, self.arm.rest_posture)
             ok = np.ones(p.shape[0], dtype=bool)
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-        except UnreachableTargetError:
-            ok = self.arm.reachable(p, self.arm.rest_posture)
+        except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
+            ok = np.ones(p.shape[0], dtype=bool)
+            ok[np.asarray(exc.frames, dtype=np.intp)] = False
             q = np.full((p.shape[0], 7), np.nan)
             good = np.flatnonzero(ok)
             if good.size:
@@ -249,7 +250,9 @@ class MotionDatabase:
             joints = list(manifest["robot"]["joints"])
             if joints != list(robot.joint_names):
                 raise DatabaseFormatError(
-                    f"{path}: written for joints {joints}, the arm has {list(robot.joint_names)}"
+                    path,
+                    "robot.joints",
+                    f"written for joints {joints}, the arm has {list(robot.joint_names)}",
                 )
             w = manifest["workspace"]
             workspace = Workspace(
@@ -279,6 +282,7 @@ class MotionDatabase:
         except DatabaseFormatError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
+            field = str(exc.args[0]) if isinstance(exc, KeyError) else None
             raise DatabaseFormatError(
-                f"{path}: inconsistent manifest or arrays ({exc!r})"
+                path, field, f"inconsistent manifest or arrays ({exc!r})"
             ) from None

@@ -69,48 +69,58 @@ def read_npz(path: Path) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
             or checksum differs from the manifest (each message names the file and what).
     """
     if not path.is_file():
-        raise DatabaseFormatError(f"{path}: no such database file")
+        raise DatabaseFormatError(path, None, "no such database file")
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {name: npz[name] for name in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         raise DatabaseFormatError(
-            f"{path}: not a readable .npz database (truncated or corrupted: {exc})"
+            path, None, f"not a readable .npz database (truncated or corrupted: {exc})"
         ) from None
     raw = arrays.pop(_MANIFEST_KEY, None)
     if raw is None:
-        raise DatabaseFormatError(f"{path}: no manifest ({_MANIFEST_KEY!r} array missing)")
+        raise DatabaseFormatError(
+            path, _MANIFEST_KEY, f"no manifest ({_MANIFEST_KEY!r} array missing)"
+        )
     try:
         manifest = json.loads(raw.tobytes().decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DatabaseFormatError(f"{path}: manifest is not valid JSON ({exc})") from None
+        raise DatabaseFormatError(
+            path, _MANIFEST_KEY, f"manifest is not valid JSON ({exc})"
+        ) from None
     version = manifest.get("schema_version")
     if not isinstance(version, int):
-        raise DatabaseFormatError(f"{path}: manifest has no integer schema_version")
+        raise DatabaseFormatError(path, "schema_version", "manifest has no integer schema_version")
     if version > SCHEMA_VERSION:
         raise DatabaseFormatError(
-            f"{path}: schema version {version} is newer than this pcaimit reads "
-            f"({SCHEMA_VERSION}); upgrade pcaimit"
+            path,
+            "schema_version",
+            f"schema version {version} is newer than this pcaimit reads ({SCHEMA_VERSION}); "
+            "upgrade pcaimit",
         )
     if version < 1:
-        raise DatabaseFormatError(f"{path}: unknown schema version {version}")
+        raise DatabaseFormatError(path, "schema_version", f"unknown schema version {version}")
     listed = manifest.get("arrays")
     if not isinstance(listed, dict):
-        raise DatabaseFormatError(f"{path}: manifest has no 'arrays' table")
+        raise DatabaseFormatError(path, "arrays", "manifest has no 'arrays' table")
     missing = sorted(set(listed) - set(arrays))
     extra = sorted(set(arrays) - set(listed))
     if missing or extra:
         raise DatabaseFormatError(
-            f"{path}: arrays do not match the manifest (missing: {missing or 'none'}, "
-            f"not listed: {extra or 'none'})"
+            path,
+            (missing + extra)[0],
+            f"arrays do not match the manifest (missing: {missing or 'none'}, "
+            f"not listed: {extra or 'none'})",
         )
     for name, meta in listed.items():
         a = arrays[name]
         if list(a.shape) != meta.get("shape") or str(a.dtype) != meta.get("dtype"):
             raise DatabaseFormatError(
-                f"{path}: array {name!r} has shape {list(a.shape)} dtype {a.dtype}, manifest "
-                f"says {meta.get('shape')} {meta.get('dtype')}"
+                path,
+                name,
+                f"array {name!r} has shape {list(a.shape)} dtype {a.dtype}, manifest "
+                f"says {meta.get('shape')} {meta.get('dtype')}",
             )
         if _digest(a) != meta.get("sha256"):
-            raise DatabaseFormatError(f"{path}: array {name!r} fails its checksum (tampered?)")
+            raise DatabaseFormatError(path, name, f"array {name!r} fails its checksum (tampered?)")
     return arrays, manifest

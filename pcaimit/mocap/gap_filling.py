@@ -100,10 +100,15 @@ def find_gaps(markers: MarkerSet, names: Sequence[str] | None = None) -> tuple[G
     return tuple(gaps)
 
 
-def _too_long(markers: MarkerSet, gap: Gap, max_gap: int, what: str) -> MarkerGapError:
+def _gap_error(markers: MarkerSet, gap: Gap, max_gap: int, edges: str) -> MarkerGapError:
     return MarkerGapError(
-        f"{markers.source}: marker {gap.marker!r} has a {gap.length}-frame {what}gap at "
-        f"{gap.describe(markers.rate)}, longer than max_gap = {max_gap} frames"
+        markers.source,
+        gap.marker,
+        range(gap.start, gap.stop),
+        rate=markers.rate,
+        n_frames=markers.n_frames,
+        max_gap=max_gap,
+        edges=edges,
     )
 
 
@@ -138,20 +143,9 @@ def fill_gaps(
     selected = markers.names if names is None else tuple(names)
     gaps = find_gaps(markers, selected)
     for gap in gaps:
-        if gap.length == markers.n_frames:
-            raise MarkerGapError(
-                f"{markers.source}: marker {gap.marker!r} is never seen in the "
-                f"{markers.n_frames} frames of the recording"
-            )
         edge = gap.at_start or gap.at_end
-        if edge and edges == "raise":
-            where = "start" if gap.at_start else "end"
-            raise MarkerGapError(
-                f"{markers.source}: marker {gap.marker!r} is missing at the {where} of the "
-                f"recording, {gap.describe(markers.rate)}, and edges='raise'"
-            )
-        if gap.length > max_gap:
-            raise _too_long(markers, gap, max_gap, "edge " if edge else "")
+        if gap.length == markers.n_frames or (edge and edges == "raise") or gap.length > max_gap:
+            raise _gap_error(markers, gap, max_gap, edges)
     positions = markers.positions.copy()
     frame = np.arange(markers.n_frames)
     for name in selected:
@@ -172,8 +166,13 @@ def fill_gaps(
         keep = np.flatnonzero(seen_all)
         if keep.size == 0:
             raise MarkerGapError(
-                f"{markers.source}: no frame in which all of {list(selected)} are seen; "
-                "nothing is left after trimming the edge gaps"
+                markers.source,
+                tuple(selected),
+                range(0),
+                rate=markers.rate,
+                n_frames=markers.n_frames,
+                max_gap=max_gap,
+                edges=edges,
             )
         filled = filled.frames(int(keep[0]), int(keep[-1]) + 1)
     return filled

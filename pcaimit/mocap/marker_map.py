@@ -91,15 +91,7 @@ class MarkerMap:
         if len(candidates) == 1:
             return candidates[0]
         wanted = label if self.prefix is None else self.prefix + label
-        if candidates:
-            raise MarkerNotFoundError(
-                f"{markers.source}: marker label {wanted!r} is ambiguous, it matches "
-                f"{candidates}; set MarkerMap.prefix to choose the subject"
-            )
-        raise MarkerNotFoundError(
-            f"{markers.source}: the marker map needs label {wanted!r}, which is not in the "
-            f"file; the file has {list(markers.names)}"
-        )
+        raise MarkerNotFoundError(markers.source, wanted, markers.names, matches=candidates)
 
     def file_labels(self, markers: MarkerSet) -> tuple[str, ...]:
         """The labels of ``markers`` that the map uses, in the order of :attr:`labels`.
@@ -114,14 +106,11 @@ class MarkerMap:
             try:
                 found.append(self.file_label(label, markers))
             except MarkerNotFoundError as exc:
-                if "ambiguous" in str(exc):
+                if exc.matches:
                     raise
-                missing.append(label if self.prefix is None else self.prefix + label)
+                missing.append(exc.name)
         if missing:
-            raise MarkerNotFoundError(
-                f"{markers.source}: the marker map needs {missing}, not in the file; the "
-                f"file has {list(markers.names)}"
-            )
+            raise MarkerNotFoundError(markers.source, missing[0], markers.names, missing=missing)
         return tuple(found)
 
     def resolve(self, markers: MarkerSet) -> ArmMarkers:

@@ -102,9 +102,7 @@ class MarkerSet:
         try:
             return self.names.index(name)
         except ValueError:
-            raise MarkerNotFoundError(
-                f"{self.source}: no marker {name!r}; the file has {list(self.names)}"
-            ) from None
+            raise MarkerNotFoundError(self.source, name, self.names) from None
 
     def marker(self, name: str) -> NDArray[np.float64]:
         """Trajectory of one marker, shape ``(n_frames, 3)``, in [m] (read-only view)."""

@@ -21,14 +21,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError, UnreachableTargetError
+from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_dynamics import joint_torques
 from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import cross
 from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
-from pcaimit.robot.unreachable import unreachable_message
+from pcaimit.robot.unreachable import unreachable_error
 from pcaimit.robot.urdf_loading import N_ARM_JOINTS, load_arm_model
 from pcaimit.validation import check_array, check_finite, check_positive
 
@@ -231,10 +231,7 @@ class Arm:
 
     def _point_id(self, point: str) -> int:
         if point not in self._frame_ids:
-            raise NameNotFoundError(
-                f"point {point!r} is not defined for arm {self._name!r}; valid points: "
-                + ", ".join(self.point_names)
-            )
+            raise NameNotFoundError("point", point, self.point_names, where=f"arm {self._name!r}")
         return self._frame_ids[point]
 
     def position(self, q: ArrayLike, point: str) -> NDArray[np.float64]:
@@ -364,13 +361,11 @@ class Arm:
 
         Raises:
             UnreachableTargetError: some target is too far, too close or needs a joint
-                beyond its limit; names the first such frame and the reason.
+                beyond its limit; ``frames`` and ``reasons`` list every such frame.
         """
         p, sol = self._solve(p, q_ref, continuous)
         if not sol.ok.all():
-            raise UnreachableTargetError(
-                unreachable_message(p, sol, self._joint_names, self._lower, self._upper, self.reach)
-            )
+            raise unreachable_error(p, sol, self._joint_names, self._lower, self._upper, self.reach)
         return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
 
     def reachable(

@@ -125,7 +125,7 @@ def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.f
 
     Raises:
         UnreachableTargetError: ``dp/dq[:4]`` is singular at some frame (straight arm),
-            naming the frame.
+            listing the singular frames.
     """
     J = augmented_jacobian(arm, q)[..., :4]  # (n_steps, 4, 4)
     # |det| relative to the product of the column norms (1 for orthogonal columns): a cheap
@@ -135,10 +135,16 @@ def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.f
     ratio = det / np.maximum(scale, np.finfo(float).tiny)
     bad = ~np.isfinite(ratio) | (ratio < 1e-10)
     if bad.any():
-        frame = int(np.argmax(bad))
+        frames = [int(i) for i in np.flatnonzero(bad)]
         raise UnreachableTargetError(
-            f"frame {frame}: the augmented position is singular in the joints (relative "
-            f"determinant {ratio[frame]:.3g}; straight arm or vertical shoulder-wrist line)"
+            frames,
+            [
+                f"the augmented position is singular in the joints (relative determinant "
+                f"{ratio[i]:.3g}; straight arm or vertical shoulder-wrist line)"
+                for i in frames
+            ],
+            n_targets=bad.size,
+            source="augmented Jacobian",
         )
     out = np.zeros((*q.shape[:-1], q.shape[-1], 4))
     out[..., :4, :] = np.linalg.inv(J)

@@ -1,6 +1,6 @@
-"""The message of :class:`~pcaimit.errors.UnreachableTargetError`: which frame, and why.
+"""The evidence of :class:`~pcaimit.errors.UnreachableTargetError`: which frames, and why.
 
-Example::
+Example message (the first failing frame, and how many fail)::
 
     ik: frame 2 (p = [0.0500, 0.0000, -0.0500, 0.0000]) is unreachable: too close
     (shoulder-wrist distance 0.0707 m < 0.1913 m); 1 of 3 target(s) unreachable
@@ -13,20 +13,21 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from pcaimit.errors import UnreachableTargetError
 from pcaimit.robot.inverse_kinematics import TOO_CLOSE, TOO_FAR, IKSolution
 
-__all__ = ["unreachable_message"]
+__all__ = ["unreachable_error"]
 
 
-def unreachable_message(
+def unreachable_error(
     p: NDArray[np.float64],
     sol: IKSolution,
     joint_names: Sequence[str],
     lower: NDArray[np.float64],
     upper: NDArray[np.float64],
     reach: tuple[float, float],
-) -> str:
-    """Describe the first unreachable target of an IK solve.
+) -> UnreachableTargetError:
+    """The error for the unreachable targets of an IK solve (at least one).
 
     Args:
         p: the targets as given to ``Arm.ik``, shape ``(..., 4)`` in [m] and [rad].
@@ -36,36 +37,34 @@ def unreachable_message(
         reach: ``(R_min, R_max)`` in [m].
 
     Returns:
-        the message: frame index (``frame i`` for a trajectory ``(n_steps, 4)``, a tuple
-        for more axes, ``the target`` for one target), the target, the reason (too far,
-        too close, or the joint limit of a named joint with the angle it would need) and
-        the number of unreachable targets.
+        the error with every failing frame (``frame i`` for a trajectory
+        ``(n_steps, 4)``, an index tuple for more axes, ``()`` for one target), its target
+        and its reason (too far, too close, or the joint limit of a named joint with the
+        angle it would need).
     """
     bad = ~sol.ok.reshape(p.shape[:-1])
-    index = tuple(int(i) for i in np.argwhere(bad)[0]) if p.ndim > 1 else ()
-    flat = int(np.ravel_multi_index(index, p.shape[:-1])) if index else 0
+    flat = np.flatnonzero(bad)
+    frames: list[int | tuple[int, ...]]
     if p.ndim == 1:
-        where = "the target"
+        frames = [()]
     elif p.ndim == 2:
-        where = f"frame {index[0]}"
+        frames = [int(i) for i in flat]
     else:
-        where = f"frame {index}"
-    target = p[index] if index else p
-    code = int(sol.code.ravel()[flat])
-    value = float(sol.value.ravel()[flat])
+        frames = [tuple(int(i) for i in ix) for ix in np.argwhere(bad)]
+    codes = sol.code.ravel()[flat].tolist()
+    values = sol.value.ravel()[flat].tolist()
+    joints = sol.joint.ravel()[flat].tolist()
     r_min, r_max = reach
-    if code == TOO_FAR:
-        reason = f"too far (shoulder-wrist distance {value:.4f} m > reach {r_max:.4f} m)"
-    elif code == TOO_CLOSE:
-        reason = f"too close (shoulder-wrist distance {value:.4f} m < {r_min:.4f} m)"
-    else:
-        j = int(sol.joint.ravel()[flat])
-        reason = (
-            f"joint limit of {joint_names[j]!r} (needs {value:.4f} rad, range "
-            f"[{lower[j]:.4f}, {upper[j]:.4f}] rad)"
-        )
-    coords = ", ".join(f"{x:.4f}" for x in target)
-    return (
-        f"ik: {where} (p = [{coords}]) is unreachable: {reason}; "
-        f"{int(bad.sum())} of {bad.size} target(s) unreachable"
-    )
+    reasons = []
+    for code, value, j in zip(codes, values, joints, strict=True):
+        if code == TOO_FAR:
+            reasons.append(f"too far (shoulder-wrist distance {value:.4f} m > reach {r_max:.4f} m)")
+        elif code == TOO_CLOSE:
+            reasons.append(f"too close (shoulder-wrist distance {value:.4f} m < {r_min:.4f} m)")
+        else:
+            reasons.append(
+                f"joint limit of {joint_names[j]!r} (needs {value:.4f} rad, range "
+                f"[{lower[j]:.4f}, {upper[j]:.4f}] rad)"
+            )
+    targets = p.reshape(-1, p.shape[-1])[flat]
+    return UnreachableTargetError(frames, reasons, targets=targets, n_targets=bad.size)

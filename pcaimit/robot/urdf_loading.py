@@ -38,10 +38,7 @@ def check_joint_name(model: pin.Model, name: str, what: str = "joint") -> int:
         NameNotFoundError: ``name`` is not a joint of ``model``.
     """
     if not model.existJointName(name):
-        raise NameNotFoundError(
-            f"{what} {name!r} is not a joint of the model; valid joint names: "
-            + ", ".join(_valid_joint_names(model))
-        )
+        raise NameNotFoundError(what, name, _valid_joint_names(model), where="the model")
     return int(model.getJointId(name))
 
 
@@ -52,10 +49,8 @@ def check_frame_name(model: pin.Model, name: str, what: str = "frame") -> int:
         NameNotFoundError: ``name`` is not a frame of ``model``.
     """
     if not model.existFrame(name):
-        raise NameNotFoundError(
-            f"{what} frame {name!r} is not a frame of the model; valid frame names: "
-            + ", ".join(_valid_frame_names(model))
-        )
+        kind = what if what == "frame" else f"{what} frame"
+        raise NameNotFoundError(kind, name, _valid_frame_names(model), where="the model")
     return int(model.getFrameId(name))
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pcaimit.errors import NameNotFoundError, PcaimitError
+from pcaimit.errors import NameNotFoundError, WorkspaceFormatError
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["CASES_DIR", "case_names", "load_workspace"]
@@ -28,19 +28,17 @@ def load_workspace(case: str | Path) -> Workspace:
 
     Raises:
         NameNotFoundError: unknown case name (lists the bundled ones).
-        PcaimitError: unreadable or malformed file (names the file and the field).
+        WorkspaceFormatError: unreadable or malformed file (names the file and the field).
     """
     path = Path(case)
     if path.suffix != ".json":
         path = CASES_DIR / f"{case}.json"
         if not path.is_file():
-            raise NameNotFoundError(
-                f"workspace case {str(case)!r} not found; bundled cases: {', '.join(case_names())}"
-            )
+            raise NameNotFoundError("workspace case", str(case), case_names())
     try:
         raw = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise PcaimitError(f"{path}: cannot read the workspace file ({exc})") from None
+        raise WorkspaceFormatError(path, None, f"cannot read the workspace file ({exc})") from None
     try:
         furniture = tuple(
             Box(name=str(b["name"]), lower=tuple(b["lower"]), upper=tuple(b["upper"]))
@@ -54,6 +52,7 @@ def load_workspace(case: str | Path) -> Workspace:
             furniture=furniture,
         )
     except KeyError as exc:
-        raise PcaimitError(f"{path}: missing field {exc.args[0]!r}") from None
+        field = str(exc.args[0])
+        raise WorkspaceFormatError(path, field, f"missing field {field!r}") from None
     except (TypeError, ValueError) as exc:
-        raise PcaimitError(f"{path}: {exc}") from None
+        raise WorkspaceFormatError(path, None, str(exc)) from None
