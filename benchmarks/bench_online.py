@@ -22,7 +22,7 @@ import numpy as np
 
 from pcaimit.case_study import DEMOS_DIR, common_start
 from pcaimit.database import MotionDatabase
-from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import load_workspace
 

@@ -21,14 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pcaimit.mocap import (
-    PYOMECA_MARKER_MAP,
-    RetargetConfig,
-    RetargetedDemo,
-    base_from_lab_axes,
-    read_markers,
-    retarget,
-)
+from pcaimit.mocap import PYOMECA_MARKER_MAP, read_markers
+from pcaimit.retargeting import RetargetConfig, RetargetedDemo, base_from_lab_axes, retarget
 from pcaimit.robot import Arm
 
 REPO = Path(__file__).resolve().parents[1]

@@ -42,7 +42,7 @@ from pcaimit.case_study import common_start, demonstration_primitives  # noqa: E
 from pcaimit.evolution import EvolutionConfig, evolve  # noqa: E402
 from pcaimit.mocap import read_markers, write_c3d  # noqa: E402
 from pcaimit.mocap.marker_set import MarkerSet  # noqa: E402
-from pcaimit.mocap.retargeting import retarget_folder  # noqa: E402
+from pcaimit.retargeting import retarget_folder  # noqa: E402
 from pcaimit.robot import Arm  # noqa: E402
 from pcaimit.workspace import find_condition_sets, load_workspace  # noqa: E402
 

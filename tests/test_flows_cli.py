@@ -17,7 +17,7 @@ if str(REPO) not in sys.path:  # flows/ before it is an installed package
 
 from flows.cli import main  # noqa: E402
 from pcaimit.database import MotionDatabase  # noqa: E402
-from pcaimit.mocap.retargeting import retarget_folder  # noqa: E402
+from pcaimit.retargeting import retarget_folder  # noqa: E402
 from pcaimit.robot import Arm  # noqa: E402
 from pcaimit.workspace import load_workspace  # noqa: E402
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import ezc3d
@@ -10,7 +12,7 @@ import pytest
 
 from pcaimit.errors import InvalidValueError
 from pcaimit.mocap import DEFAULT_MARKER_MAP, find_gaps, read_arm_markers, read_markers
-from pcaimit.mocap.synthetic import (
+from pcaimit.synthetic import (
     MARKER_NAMES,
     SHELF_CASE,
     TABLE_CASE,
@@ -137,6 +139,23 @@ def test_bundled_files_are_what_the_generator_writes(tmp_path):
             np.testing.assert_array_equal(fresh.positions, read_markers(p).positions)
 
 
+def test_module_entry_point_rewrites_the_bundled_files_byte_for_byte(tmp_path):
+    out = tmp_path / "demos"
+    subprocess.run(
+        [sys.executable, "-m", "pcaimit.synthetic", str(out)],
+        check=True,
+        capture_output=True,
+        cwd=DEMOS.parents[1],
+    )
+    written = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
+    bundled = sorted(
+        p.relative_to(DEMOS) for p in DEMOS.rglob("*") if p.is_file() and p.name != "README.md"
+    )
+    assert written == bundled and len(written) == 37 + 1
+    for rel in written:
+        assert (out / rel).read_bytes() == (DEMOS / rel).read_bytes(), rel
+
+
 def test_command_line(tmp_path, capsys):
     main([str(tmp_path / "out"), "--seed", "7"])
     assert "wrote 37 synthetic demonstrations" in capsys.readouterr().out
@@ -148,7 +167,7 @@ def test_command_line(tmp_path, capsys):
 def test_readme_says_synthetic():
     text = (DEMOS / "README.md").read_text()
     assert "SYNTHETIC" in text and "not recordings of a person" in text
-    assert "python -m pcaimit.mocap.synthetic data/demos" in text
+    assert "python -m pcaimit.synthetic data/demos" in text
     assert "x forward, y left, z up" in text
 
 

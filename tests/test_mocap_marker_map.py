@@ -2,14 +2,31 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import pcaimit.mocap as mocap
-from pcaimit.errors import InvalidValueError, MarkerNotFoundError, NameNotFoundError, ShapeError
-from pcaimit.mocap import ARM_POINTS, DEFAULT_MARKER_MAP, PYOMECA_MARKER_MAP, MarkerMap, MarkerSet
+import pcaimit.retargeting as retargeting
+import pcaimit.synthetic as synthetic
+from pcaimit.errors import (
+    InvalidValueError,
+    MarkerMapFormatError,
+    MarkerNotFoundError,
+    NameNotFoundError,
+    PcaimitError,
+    ShapeError,
+)
+from pcaimit.mocap import (
+    ARM_POINTS,
+    DEFAULT_MARKER_MAP,
+    PYOMECA_MARKER_MAP,
+    MarkerMap,
+    MarkerSet,
+    load_marker_map,
+)
 
 PYOMECA_LABELS = ("ACRO_tip", "EPICl", "EPICm", "STYLr", "STYLu", "INDEX", "LASTC", "T10")
 
@@ -29,11 +46,19 @@ def _isort_key(name: str) -> tuple[int, str]:
     return (0 if name.isupper() else 1 if name[0].isupper() else 2, name)
 
 
-def test_public_api_sorted_and_resolves():
-    assert mocap.__all__ == sorted(mocap.__all__, key=_isort_key)
-    assert len(set(mocap.__all__)) == len(mocap.__all__)
-    for name in mocap.__all__:
-        assert getattr(mocap, name) is not None
+@pytest.mark.parametrize("package", [mocap, retargeting, synthetic])
+def test_public_api_sorted_and_resolves(package):
+    assert package.__all__ == sorted(package.__all__, key=_isort_key)
+    assert len(set(package.__all__)) == len(package.__all__)
+    for name in package.__all__:
+        assert getattr(package, name) is not None
+
+
+def test_readers_retargeting_and_generator_are_separate():
+    assert "retarget" not in mocap.__all__ and "write_demos" not in mocap.__all__
+    assert "read_markers" not in retargeting.__all__
+    # RetargetingError lives in pcaimit.errors only
+    assert "RetargetingError" not in retargeting.__all__ + mocap.__all__
 
 
 def test_marker_set_is_read_only_and_validated():
@@ -133,3 +158,76 @@ def test_map_validation(bad):
 def test_map_accepts_a_single_string():
     assert MarkerMap(elbow="ELB").elbow == ("ELB",)  # type: ignore[arg-type]
     assert MarkerMap(elbow="ELB").labels == ("SHOULDER", "ELB", "WRIST", "THUMB", "PINKY")  # type: ignore[arg-type]
+
+
+# --- marker maps stored as JSON ----------------------------------------------------------
+
+
+def test_load_marker_map_round_trips_the_pyomeca_map(tmp_path):
+    path = tmp_path / "map.json"
+    raw = {p: list(getattr(PYOMECA_MARKER_MAP, p)) for p in ARM_POINTS}
+    raw["shoulder"] = "ACRO_tip"  # one label may be a plain string
+    path.write_text(json.dumps(raw))
+    assert load_marker_map(path) == PYOMECA_MARKER_MAP
+    raw["prefix"] = "Daphnee:"
+    path.write_text(json.dumps(raw))
+    assert load_marker_map(path).prefix == "Daphnee:"
+    assert load_marker_map(path) != PYOMECA_MARKER_MAP
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "message"),
+    [
+        (
+            lambda r: r.pop("wrist"),
+            "wrist",
+            "missing key 'wrist' (a label or a list of labels)",
+        ),
+        (
+            lambda r: r.update(wirst="X"),
+            "wirst",
+            "unknown key 'wirst' in the marker map; valid keys: shoulder, elbow, wrist, "
+            "thumb, pinky, prefix",
+        ),
+        (
+            lambda r: r.update(elbow=[]),
+            "elbow",
+            "key 'elbow': expected a non-empty label or list of labels, got []",
+        ),
+        (
+            lambda r: r.update(thumb=3),
+            "thumb",
+            "key 'thumb': expected a non-empty label or list of labels, got 3",
+        ),
+        (
+            lambda r: r.update(prefix=""),
+            "prefix",
+            "key 'prefix': expected a non-empty string, got ''",
+        ),
+    ],
+)
+def test_bad_marker_map_names_file_and_key(tmp_path, change, field, message):
+    path = tmp_path / "map.json"
+    raw = {p: p.upper() for p in ARM_POINTS}
+    path.write_text(json.dumps(raw))
+    assert load_marker_map(path) == DEFAULT_MARKER_MAP  # the unchanged file is fine
+    change(raw)
+    path.write_text(json.dumps(raw))
+    with pytest.raises(MarkerMapFormatError) as info:
+        load_marker_map(path)
+    assert str(info.value) == f"{path}: {message}"
+    assert (info.value.path, info.value.field) == (path, field)
+    assert isinstance(info.value, PcaimitError)
+
+
+def test_unreadable_marker_map(tmp_path):
+    path = tmp_path / "map.json"
+    path.write_text("[1, 2]")
+    with pytest.raises(MarkerMapFormatError, match=r"map.json: expected a JSON object of labels"):
+        load_marker_map(path)
+    path.write_text("{not json")
+    with pytest.raises(MarkerMapFormatError, match=r"map.json: cannot read the marker map JSON"):
+        load_marker_map(path)
+    with pytest.raises(MarkerMapFormatError, match=r"nothere.json: cannot read") as info:
+        load_marker_map(tmp_path / "nothere.json")
+    assert info.value.field is None

@@ -16,18 +16,20 @@ from pcaimit.errors import (
     MarkerGapError,
     MarkerNotFoundError,
     PcaimitError,
+    RetargetingError,
 )
 from pcaimit.mocap import (
     ARM_POINTS,
     PYOMECA_MARKER_MAP,
     ArmMarkers,
     MarkerSet,
-    PostureError,
-    RetargetConfig,
-    RetargetingError,
-    base_from_lab_axes,
     read_arm_markers,
     read_markers,
+)
+from pcaimit.retargeting import (
+    PostureObjective,
+    RetargetConfig,
+    base_from_lab_axes,
     retarget,
     retarget_folder,
     scale_to_robot,
@@ -147,7 +149,7 @@ def _random_target(arm: Arm, rng: np.random.Generator) -> np.ndarray:
 
 
 def test_objective_jacobian_matches_finite_differences(arm, rng):
-    objective = PostureError(arm, rng.uniform(0.5, 2.0, 9), 1.7)
+    objective = PostureObjective(arm, rng.uniform(0.5, 2.0, 9), 1.7)
     for _ in range(5):
         target = _random_target(arm, rng)
         q = rng.uniform(arm.lower + 0.1, arm.upper - 0.1)
@@ -171,7 +173,7 @@ def test_objective_jacobian_matches_finite_differences(arm, rng):
 
 
 def test_eq_a3_is_the_squared_misalignment(arm, rng):
-    objective = PostureError(arm, np.array([1.0, 1, 1, 0, 0, 0, 0, 0, 0]), 1.0)
+    objective = PostureObjective(arm, np.array([1.0, 1, 1, 0, 0, 0, 0, 0, 0]), 1.0)
     target = _random_target(arm, rng)
     q = rng.uniform(arm.lower, arm.upper)
     r, _ = objective.residual(q, target)

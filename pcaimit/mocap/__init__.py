@@ -1,11 +1,11 @@
-"""Motion-capture input (Section 3.1, step 1): readers, marker map, gap filling, demos.
+"""Motion-capture input (Section 3.1, step 1): file readers, marker data, gap filling.
 
 ``read_markers(path)`` reads C3D, TRC and Vicon Nexus CSV files into a :class:`MarkerSet`
 (positions in metres, NaN where occluded). A :class:`MarkerMap` says which labels are the
-shoulder, elbow, wrist, thumb and pinky; :func:`fill_gaps` fills short occlusion gaps and
-refuses long ones. :func:`retarget` turns a recording into the robot's joint and augmented
-trajectories (scaled model, Eq. A.1-A.4, Eq. 3.1). :mod:`pcaimit.mocap.synthetic`
-generates the bundled (synthetic) reaching demonstrations in ``data/demos``.
+shoulder, elbow, wrist, thumb and pinky (:func:`load_marker_map` reads one from JSON);
+:func:`fill_gaps` fills short occlusion gaps and refuses long ones. Retargeting to the
+robot (Appendix A) is :mod:`pcaimit.retargeting`; the generator of the bundled synthetic
+demonstrations is :mod:`pcaimit.synthetic`.
 """
 
 from pcaimit.mocap.c3d import read_c3d, write_c3d
@@ -16,25 +16,10 @@ from pcaimit.mocap.marker_map import (
     PYOMECA_MARKER_MAP,
     ArmMarkers,
     MarkerMap,
+    load_marker_map,
 )
 from pcaimit.mocap.marker_set import MarkerSet
-from pcaimit.mocap.posture_error import FrameSolution, PostureError
 from pcaimit.mocap.reader import READERS, read_arm_markers, read_markers
-from pcaimit.mocap.retarget_config import RetargetConfig
-from pcaimit.mocap.retargeting import (
-    RetargetedDemo,
-    RetargetingError,
-    RetargetResiduals,
-    retarget,
-    retarget_folder,
-)
-from pcaimit.mocap.scaled_model import (
-    ScaledModel,
-    SegmentLengths,
-    base_from_lab_axes,
-    scale_to_robot,
-    segment_lengths,
-)
 from pcaimit.mocap.trc import read_trc, write_trc
 from pcaimit.mocap.vicon_csv import read_vicon_csv
 
@@ -44,29 +29,17 @@ __all__ = [
     "PYOMECA_MARKER_MAP",
     "READERS",
     "ArmMarkers",
-    "FrameSolution",
     "Gap",
     "MarkerMap",
     "MarkerSet",
-    "PostureError",
-    "RetargetConfig",
-    "RetargetResiduals",
-    "RetargetedDemo",
-    "RetargetingError",
-    "ScaledModel",
-    "SegmentLengths",
-    "base_from_lab_axes",
     "fill_gaps",
     "find_gaps",
+    "load_marker_map",
     "read_arm_markers",
     "read_c3d",
     "read_markers",
     "read_trc",
     "read_vicon_csv",
-    "retarget",
-    "retarget_folder",
-    "scale_to_robot",
-    "segment_lengths",
     "write_c3d",
     "write_trc",
 ]

@@ -8,17 +8,27 @@ between the styloid processes).
 Labels are matched exactly first; with ``prefix=None`` a label also matches a file label
 that only adds a subject prefix (``"ACRO_tip"`` matches ``"Daphnee:ACRO_tip"``) if that
 match is unique. With a ``prefix`` the map looks for ``prefix + label`` only.
+
+A map can be stored as JSON (:func:`load_marker_map`)::
+
+    {"shoulder": "ACRO_tip", "elbow": ["EPICl", "EPICm"], "wrist": ["STYLr", "STYLu"],
+     "thumb": "INDEX", "pinky": "LASTC", "prefix": "Daphnee:"}
+
+Every point is required (a label or a list of labels); ``prefix`` is optional.
 """
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from pcaimit.errors import InvalidValueError, MarkerNotFoundError
+from pcaimit.errors import InvalidValueError, MarkerMapFormatError, MarkerNotFoundError
 from pcaimit.mocap.marker_set import MarkerSet
 
 __all__ = [
@@ -27,6 +37,7 @@ __all__ = [
     "PYOMECA_MARKER_MAP",
     "ArmMarkers",
     "MarkerMap",
+    "load_marker_map",
 ]
 
 #: The five points of Section 3.1, in the order of :meth:`ArmMarkers.stacked`.
@@ -67,6 +78,58 @@ class MarkerMap:
                     f"{getattr(self, point)!r}"
                 )
             object.__setattr__(self, point, labels)
+
+    @classmethod
+    def from_dict(cls, raw: Mapping[str, Any], *, source: str | Path = "<memory>") -> MarkerMap:
+        """A map from its JSON form: each of :data:`ARM_POINTS` a label or a list of labels,
+        optional ``prefix`` (a string or null).
+
+        Args:
+            raw: the parsed JSON object.
+            source: the file it came from (named in the errors).
+
+        Raises:
+            MarkerMapFormatError: ``raw`` is not an object, a point is missing, a key is
+                unknown, or a value is not a non-empty label or list of labels; ``field``
+                is the key at fault.
+        """
+        if not isinstance(raw, Mapping):
+            raise MarkerMapFormatError(
+                source, None, f"expected a JSON object of labels, got {type(raw).__name__}"
+            )
+        known = (*ARM_POINTS, "prefix")
+        unknown = [k for k in raw if k not in known]
+        if unknown:
+            raise MarkerMapFormatError(
+                source,
+                str(unknown[0]),
+                f"unknown key {unknown[0]!r} in the marker map; valid keys: {', '.join(known)}",
+            )
+        fields: dict[str, Any] = {}
+        for point in ARM_POINTS:
+            if point not in raw:
+                raise MarkerMapFormatError(
+                    source, point, f"missing key {point!r} (a label or a list of labels)"
+                )
+            value = raw[point]
+            labels = [value] if isinstance(value, str) else value
+            if (
+                not isinstance(labels, list)
+                or not labels
+                or any(not isinstance(s, str) or not s for s in labels)
+            ):
+                raise MarkerMapFormatError(
+                    source,
+                    point,
+                    f"key {point!r}: expected a non-empty label or list of labels, got {value!r}",
+                )
+            fields[point] = tuple(labels)
+        prefix = raw.get("prefix")
+        if prefix is not None and (not isinstance(prefix, str) or not prefix):
+            raise MarkerMapFormatError(
+                source, "prefix", f"key 'prefix': expected a non-empty string, got {prefix!r}"
+            )
+        return cls(**fields, prefix=prefix)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -192,3 +255,18 @@ PYOMECA_MARKER_MAP = MarkerMap(
     thumb=("INDEX",),
     pinky=("LASTC",),
 )
+
+
+def load_marker_map(path: str | Path) -> MarkerMap:
+    """Read a marker map from a JSON file (see the module docstring for the format).
+
+    Raises:
+        MarkerMapFormatError: the file cannot be read or is not JSON (``field`` None), or
+            a key is missing, unknown or malformed (``field`` names it).
+    """
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MarkerMapFormatError(path, None, f"cannot read the marker map JSON ({exc})") from None
+    return MarkerMap.from_dict(raw, source=path)

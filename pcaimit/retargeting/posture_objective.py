@@ -1,4 +1,4 @@
-"""Errors of arm and hand postures (Appendix A, Eq. A.1-A.4) and their bounded minimiser.
+"""The posture objective of Appendix A (Eq. A.1-A.4) and its bounded minimiser.
 
 For one frame, with the scaled-model targets (wrist, thumb, pinky positions ``r^human``
 and the human upper-arm direction ``n = r_el,sh^human / |r_el,sh^human|``), the joint
@@ -45,7 +45,7 @@ from pcaimit.errors import InvalidValueError
 from pcaimit.robot import Arm
 from pcaimit.validation import check_array
 
-__all__ = ["FrameSolution", "PostureError"]
+__all__ = ["FrameSolution", "PostureObjective"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _POINTS = ("shoulder", "elbow", "wrist", "thumb", "pinky")
@@ -116,7 +116,7 @@ class FrameSolution:
     converged: bool
 
 
-class PostureError:
+class PostureObjective:
     """Eq. A.1-A.4 for one arm and one weighting, with a bounded minimiser.
 
     Holds one Pinocchio ``Data`` buffer: use one instance per thread.

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 from pcaimit.errors import InvalidValueError
-from pcaimit.mocap.scaled_model import check_rotation
+from pcaimit.retargeting.scaled_model import check_rotation
 
 __all__ = ["RetargetConfig"]
 
@@ -32,7 +32,7 @@ class RetargetConfig:
             noise), ``"gcv"`` to choose ``lam`` by generalised cross-validation per
             coordinate (15 times slower), or None for no smoothing.
         scale_hand_width: scale the hand width by its own ratio (see
-            :mod:`pcaimit.mocap.scaled_model`).
+            :mod:`pcaimit.retargeting.scaled_model`).
         n_steps: samples of the common grid (Eq. 3.1), >= 3.
         duration: duration of the common grid in [s]; None keeps the recording's own.
         iterations: most Levenberg-Marquardt iterations per frame, >= 1.
@@ -40,7 +40,7 @@ class RetargetConfig:
         cost_tolerance: also converged when a step lowers ``f`` (Eq. A.1) by less than
             this fraction, in [0, 1).
         base_from_lab: rotation ``(3, 3)`` from the capture's lab axes to the arm base
-            axes (see :func:`pcaimit.mocap.scaled_model.base_from_lab_axes`); None: the lab
+            axes (see :func:`pcaimit.retargeting.scaled_model.base_from_lab_axes`); None: the lab
             axes already are x forward, y left, z up.
     """
 

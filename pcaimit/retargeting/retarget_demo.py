@@ -6,10 +6,10 @@
 2. a smoothing spline on each marker trajectory, "to remove the noise caused by the
    optical motion capture system" (default cut-off 6 Hz, ``config.smoothing``; scipy's
    ``make_smoothing_spline``, the spline of :func:`pcaimit.time_normalisation.smooth`);
-3. the scaled model (:mod:`pcaimit.mocap.scaled_model`): the human arm at the robot's
+3. the scaled model (:mod:`pcaimit.retargeting.scaled_model`): the human arm at the robot's
    segment lengths, anchored at the robot's shoulder;
 4. frame by frame, the joint angles minimising Eq. A.1-A.4 within the joint limits
-   (:mod:`pcaimit.mocap.posture_error`, projected Levenberg-Marquardt with Pinocchio's
+   (:mod:`pcaimit.retargeting.posture_objective`, projected Levenberg-Marquardt with Pinocchio's
    analytic Jacobians), warm-started from the previous frame, the first frame from the
    robot's rest posture;
 5. time normalisation (Eq. 3.1) of ``q(t)`` onto the common grid (``config.duration``,
@@ -32,17 +32,16 @@ from pcaimit.errors import InvalidValueError, RetargetingError
 from pcaimit.mocap.gap_filling import fill_gaps
 from pcaimit.mocap.marker_map import ARM_POINTS, DEFAULT_MARKER_MAP, ArmMarkers, MarkerMap
 from pcaimit.mocap.marker_set import MarkerSet
-from pcaimit.mocap.posture_error import PostureError
 from pcaimit.mocap.reader import read_markers
-from pcaimit.mocap.retarget_config import RetargetConfig
-from pcaimit.mocap.scaled_model import ScaledModel, scale_to_robot
+from pcaimit.retargeting.posture_objective import PostureObjective
+from pcaimit.retargeting.retarget_config import RetargetConfig
+from pcaimit.retargeting.scaled_model import ScaledModel, scale_to_robot
 from pcaimit.robot import Arm
 from pcaimit.time_normalisation import normalise_time, smooth
 
 __all__ = [
     "RetargetResiduals",
     "RetargetedDemo",
-    "RetargetingError",
     "retarget",
     "retarget_folder",
 ]
@@ -185,7 +184,7 @@ def _residuals(
     iterations: NDArray[np.int64],
 ) -> RetargetResiduals:
     pts = arm.positions(q)
-    if pts.thumb is None or pts.pinky is None:  # PostureError has checked the frames
+    if pts.thumb is None or pts.pinky is None:  # PostureObjective has checked the frames
         raise InvalidValueError(f"arm {arm.name!r}: no thumb or pinky point")
     upper = pts.elbow - pts.shoulder
     cos = np.einsum("ij,ij->i", upper, targets[:, 3]) / np.linalg.norm(upper, axis=1)
@@ -240,7 +239,7 @@ def retarget(
         base_from_lab=config.base_from_lab,
     )
     targets = _targets(scaled.markers)
-    solver = PostureError(arm, np.array(config.weights), config.elbow_weight)
+    solver = PostureObjective(arm, np.array(config.weights), config.elbow_weight)
     n_frames = points.n_frames
     q_frames = np.empty((n_frames, 7))
     cost = np.empty(n_frames)

@@ -5,7 +5,7 @@ demonstrations of the two case studies (Chapter 4: table, 16 reaches of 1.9-2.1 
 60 cm above the table, 21 reaches of 1.5-2.0 s; 50 Hz) are generated here. They are
 *not* recordings of a person. Regenerate them with::
 
-    python -m pcaimit.mocap.synthetic data/demos
+    python -m pcaimit.synthetic data/demos
 
 Lab frame: x forward, y left, z up, in [m], origin at the centre of the subject's RIGHT
 shoulder at rest. Right arm, upper arm 0.30 m, forearm 0.27 m. Every reach starts from
@@ -64,21 +64,15 @@ from numpy.typing import NDArray
 from pcaimit.errors import InvalidValueError
 from pcaimit.mocap.c3d import write_c3d
 from pcaimit.mocap.marker_set import MarkerSet
-from pcaimit.mocap.reach_cases import SHELF_CASE, TABLE_CASE, ReachCase
-from pcaimit.mocap.reach_geometry import HUMAN_ARM, ArmGeometry, elbow_from_swivel, minimum_jerk
+from pcaimit.synthetic.reach_cases import SHELF_CASE, TABLE_CASE, ReachCase
+from pcaimit.synthetic.reach_geometry import HUMAN_ARM, ArmGeometry, elbow_from_swivel, minimum_jerk
 
 __all__ = [
     "DEFAULT_SEED",
-    "HUMAN_ARM",
     "MARKER_NAMES",
-    "SHELF_CASE",
-    "TABLE_CASE",
-    "ArmGeometry",
-    "ReachCase",
     "SyntheticDemo",
-    "elbow_from_swivel",
     "generate_case",
-    "minimum_jerk",
+    "main",
     "synthesise_reach",
     "write_demos",
 ]
@@ -331,14 +325,10 @@ def write_demos(
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Command line: ``python -m pcaimit.mocap.synthetic ROOT [--seed N]``."""
+    """Command line: ``python -m pcaimit.synthetic ROOT [--seed N]``."""
     parser = argparse.ArgumentParser(description="Write the synthetic demonstrations.")
     parser.add_argument("root", type=Path, help="destination folder, e.g. data/demos")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
     args = parser.parse_args(argv)
     paths = write_demos(args.root, seed=args.seed)
     print(f"wrote {len(paths)} synthetic demonstrations under {args.root} (seed {args.seed})")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,6 @@
 """The two case studies of Chapter 4 as generator settings: table and shelf reaches.
 
-Wrist targets in the lab frame of :mod:`pcaimit.mocap.synthetic` (x forward, y left, z up,
+Wrist targets in the lab frame of :mod:`pcaimit.synthetic` (x forward, y left, z up,
 in [m], origin at the right shoulder). They cover only part of each case's workspace
 (Fig. 3.6/3.7), so the evolution has regions to spread into.
 """

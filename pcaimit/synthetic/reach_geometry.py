@@ -1,6 +1,6 @@
 """Geometry of a human reach: minimum-jerk time profile and the 2-link elbow position.
 
-Used by :mod:`pcaimit.mocap.synthetic` to build the bundled demonstrations. The swivel
+Used by :mod:`pcaimit.synthetic` to build the bundled demonstrations. The swivel
 angle ``phi`` is the elbow elevation angle ``q_E`` of METHOD.md Section 3.1: zero with the
 elbow hanging lowest, measured about the shoulder-wrist axis.
 """
