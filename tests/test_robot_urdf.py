@@ -256,3 +256,32 @@ def test_arm_pickles_for_process_pools():
     np.testing.assert_array_equal(clone.augmented(q), arm.augmented(q))
     assert clone.torque_cost(q, 0.02) == arm.torque_cost(q, 0.02)
     assert clone.joint_names == arm.joint_names and clone.name == arm.name
+
+
+def test_digest_identifies_the_arm(second_arm: Arm, second_arm_path: Path) -> None:
+    import pickle
+    import subprocess
+    import sys
+
+    arm = Arm.default()
+    digest = arm.digest()
+    assert len(digest) == 64 and int(digest, 16) >= 0
+    assert Arm.default().digest() == digest
+    assert pickle.loads(pickle.dumps(arm)).digest() == digest
+    # the same in a fresh process (a cache key must not depend on memory addresses)
+    code = "from pcaimit.robot import Arm; print(Arm.default().digest())"
+    fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert fresh.stdout.strip() == digest
+    # every defining part changes it
+    model, frame_ids, rest, name = arm.__reduce__()[1]
+    moved = rest.copy()
+    moved[3] -= 0.1
+    assert Arm(model, frame_ids, rest_posture=moved, name=name).digest() != digest
+    assert Arm(model, frame_ids, rest_posture=rest, name=name).digest() == digest
+    assert Arm(model, frame_ids, rest_posture=rest, name="other").digest() != digest
+    fewer = {k: v for k, v in frame_ids.items() if k != "thumb"}
+    assert Arm(model, fewer, rest_posture=rest, name=name).digest() != digest
+    limited = model.copy()
+    limited.upperPositionLimit[0] -= 0.01
+    assert Arm(limited, frame_ids, rest_posture=rest, name=name).digest() != digest
+    assert second_arm.digest() != digest

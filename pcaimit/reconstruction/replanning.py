@@ -157,26 +157,3 @@ class SegmentGains:
                 arr.setflags(write=False)
             cached = self._raw[c] = (block, b_mean)
         return cached
-
-    def continue_from(
-        self,
-        c: int,
-        mean: NDArray[np.float64],
-        components: NDArray[np.float64],
-        b: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """The motion on ``[t_c, tf]`` for scaled boundary values ``b``.
-
-        Args:
-            c: change sample, ``1 <= c <= n_steps - 4``.
-            mean: shape ``(n_steps, n_dims)``.
-            components: shape ``(n_dims, n_components, n_steps)``.
-            b: shape ``(n_dims, 4)``, ``[x_c, x_f, T v_c, T v_f]`` with ``T = tf - t_c``.
-
-        Returns:
-            shape ``(n_steps - c, n_dims)``.
-        """
-        A = self.operator_for(c, components)
-        y = (A @ (b - self.b_mean[c])[:, :, None])[:, :, 0].T
-        y += mean[c:]
-        return y

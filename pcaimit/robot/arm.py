@@ -11,6 +11,7 @@ the threads of an executor.
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -122,6 +123,27 @@ class Arm:
             _rebuild_arm,
             (self._model, self._frame_ids, np.array(self._rest), self._name),
         )
+
+    def digest(self) -> str:
+        """SHA-256 (hex) of what defines the arm, a key for caching results computed with it.
+
+        Hashes, type-tagged: the Pinocchio model (its serialisation archive: kinematic tree,
+        placements, inertias, joint limits), the role -> frame id and frame name table,
+        the rest posture (float64 bytes) and the name. Equal arms (built from the same
+        model, frames, rest posture and name, in any process, or unpickled) give equal
+        digests; changing any of them changes the digest.
+        """
+        h = hashlib.sha256(b"pcaimit.robot.Arm\0")
+        model = self._model.saveToString().encode()
+        h.update(f"model:{len(model)}\0".encode())
+        h.update(model)
+        for role, fid in sorted(self._frame_ids.items()):
+            h.update(f"frame:{role!r}={fid}:{str(self._model.frames[fid].name)!r}\0".encode())
+        rest = np.ascontiguousarray(self._rest, dtype="<f8")
+        h.update(f"rest:{rest.shape}\0".encode())
+        h.update(rest.tobytes())
+        h.update(f"name:{self._name!r}\0".encode())
+        return h.hexdigest()
 
     def _buffer(self) -> pin.Data:
         """This thread's Pinocchio data (Pinocchio writes its results into it, so threads

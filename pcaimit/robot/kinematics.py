@@ -55,14 +55,12 @@ class ChainGeometry:
         origins: a point ``c_i`` on each axis in [m], shape ``(7, 3)``.
         points: role -> position at ``q = 0`` in [m], shape ``(3,)``.
         parents: role -> index (0..6) of the last joint that moves the point, -1 if none.
-        shoulder_world: the shoulder centre in the model's world frame in [m], ``(3,)``.
     """
 
     axes: NDArray[np.float64]
     origins: NDArray[np.float64]
     points: Mapping[str, NDArray[np.float64]]
     parents: Mapping[str, int]
-    shoulder_world: NDArray[np.float64]
 
     @classmethod
     def from_model(cls, model: pin.Model, frame_ids: Mapping[str, int]) -> ChainGeometry:
@@ -98,7 +96,6 @@ class ChainGeometry:
             origins=_read_only(origins),
             points=MappingProxyType(points),
             parents=MappingProxyType(parents),
-            shoulder_world=_read_only(shoulder),
         )
 
     def pose(self, q: NDArray[np.float64], n_joints: int = 7) -> ChainPose:
