@@ -1,15 +1,17 @@
-"""Figures of the case studies, like the thesis's Fig. 3.6/3.7 and 4.1-4.5 (matplotlib, Agg).
+"""Figures of the case studies, like the thesis's Fig. 3.6/3.7 and 4.1-4.5 (matplotlib).
 
-Each function takes data, draws one PNG and writes it atomically (temporary file, then
-``os.replace``). matplotlib is imported inside the functions, so importing pcaimit does not
-need it.
+``figure_*`` functions build and return a :class:`matplotlib.figure.Figure` through the
+object-oriented API: no pyplot, no change of the process-wide backend, nothing written.
+``plot_*`` functions build the same figure and write it as PNG atomically
+(:func:`pcaimit.atomic_write.write_atomic`: temporary file, then ``os.replace``).
+matplotlib is imported inside the functions, so importing pcaimit does not need it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +19,13 @@ from numpy.typing import NDArray
 from pcaimit.atomic_write import write_atomic
 from pcaimit.workspace.regions import Box, Workspace
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 __all__ = [
+    "figure_generated_motions",
+    "figure_primitives_by_generation",
+    "figure_torque_curve",
     "plot_generated_motions",
     "plot_primitives_by_generation",
     "plot_torque_curve",
@@ -25,16 +33,11 @@ __all__ = [
 ]
 
 
-def save_figure(fig: Any, path: Path) -> Path:
-    """Save a matplotlib figure as PNG atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    try:
-        return write_atomic(
-            path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
-        )
-    finally:
-        plt.close(fig)
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Save a figure as PNG (110 dpi) atomically; returns ``path``."""
+    return write_atomic(
+        path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+    )
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
@@ -65,30 +68,27 @@ def _draw_scene(ax: Any, workspace: Workspace, furniture: Sequence[Box]) -> None
     ax.set_zlabel("z [m]")
 
 
-def plot_primitives_by_generation(
+def figure_primitives_by_generation(
     snapshots: Sequence[tuple[int, NDArray[np.float64], NDArray[np.bool_]]],
     workspace: Workspace,
     condition_xyz: NDArray[np.float64],
     reachable: NDArray[np.bool_],
-    path: Path,
     *,
     title: str = "",
-) -> Path:
+) -> Figure:
     """Fig. 4.1/4.2: wrist paths of the database at chosen generations, plus top and side views.
 
     Args:
         snapshots: ``(generation, trajectories (n, n_steps, 4), is_demo (n,))`` each.
         workspace: the workspace (box and furniture).
-        condition_xyz: all condition-set positions, ``(n_cs, 3)``; ``reachable`` marks them.
-        path: the PNG to write.
+        condition_xyz: all condition-set positions, ``(n_cs, 3)`` in [m]; ``reachable``
+            marks them.
+        title: the figure's title.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     n = len(snapshots)
-    fig = plt.figure(figsize=(4.2 * (n + 2), 4.2))
+    fig = Figure(figsize=(4.2 * (n + 2), 4.2))
     for i, (gen, P, is_demo) in enumerate(snapshots):
         ax = fig.add_subplot(1, n + 2, i + 1, projection="3d")
         _draw_scene(ax, workspace, workspace.furniture)
@@ -112,7 +112,47 @@ def plot_primitives_by_generation(
         ax2.set_ylabel("xyz"[b] + " [m]")
     if title:
         fig.suptitle(title)
+    return fig
+
+
+def plot_primitives_by_generation(
+    snapshots: Sequence[tuple[int, NDArray[np.float64], NDArray[np.bool_]]],
+    workspace: Workspace,
+    condition_xyz: NDArray[np.float64],
+    reachable: NDArray[np.bool_],
+    path: Path,
+    *,
+    title: str = "",
+) -> Path:
+    """:func:`figure_primitives_by_generation` written to the PNG ``path``."""
+    fig = figure_primitives_by_generation(
+        snapshots, workspace, condition_xyz, reachable, title=title
+    )
     return save_figure(fig, path)
+
+
+def figure_torque_curve(
+    curves: Mapping[str, Sequence[float]],
+    *,
+    ylabel: str = "average torque cost [N$^2$ m$^2$ s]",
+) -> Figure:
+    """Fig. 4.3: average torque cost per generation (generation 0: the demonstrations).
+
+    Args:
+        curves: label -> values per generation, starting at generation 0.
+        ylabel: the label of the cost axis.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 3.8))
+    ax = fig.add_subplot()
+    for label, values in curves.items():
+        ax.plot(range(len(values)), values, marker="o", label=label)
+    ax.set_xlabel("generation")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
 
 
 def plot_torque_curve(
@@ -121,48 +161,28 @@ def plot_torque_curve(
     *,
     ylabel: str = "average torque cost [N$^2$ m$^2$ s]",
 ) -> Path:
-    """Fig. 4.3: average torque cost per generation (generation 0: the demonstrations).
-
-    Args:
-        curves: label -> values per generation, starting at generation 0.
-        path: the PNG to write.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for label, values in curves.items():
-        ax.plot(range(len(values)), values, marker="o", label=label)
-    ax.set_xlabel("generation")
-    ax.set_ylabel(ylabel)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    return save_figure(fig, path)
+    """:func:`figure_torque_curve` written to the PNG ``path``."""
+    return save_figure(figure_torque_curve(curves, ylabel=ylabel), path)
 
 
-def plot_generated_motions(
+def figure_generated_motions(
     motions: Sequence[dict[str, Any]],
     workspace: Workspace,
-    path: Path,
     *,
     n_poses: int = 8,
-) -> Path:
+) -> Figure:
     """Fig. 4.4/4.5: generated reaching motions with the arm drawn at several instants.
 
     Args:
-        motions: each ``{"shoulder", "elbow", "wrist": (n_steps, 3), "region": (lower, upper),
-            "label": str}``.
+        motions: each ``{"shoulder", "elbow", "wrist": (n_steps, 3) in [m], "region":
+            (lower, upper), "label": str}``.
         workspace: for the furniture and the box.
-        path: the PNG to write.
+        n_poses: arm postures drawn per motion.
     """
-    import matplotlib
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(12.5, 4.2 * len(motions)))
+    fig = Figure(figsize=(12.5, 4.2 * len(motions)))
     for r, m in enumerate(motions):
         frames = np.linspace(0, len(m["wrist"]) - 1, n_poses).round().astype(int)
         views = ((None, "3D"), ((0, 1), "front view (y-z)"), ((0, 2), "side view (x-z)"))
@@ -187,7 +207,7 @@ def plot_generated_motions(
             ax2.plot(m["wrist"][:, a], m["wrist"][:, b], color="tab:red", lw=1.2)
             lo, hi = m["region"]
             ax2.add_patch(
-                plt.Rectangle(
+                Rectangle(
                     (lo[a], lo[b]),
                     hi[a] - lo[a],
                     max(hi[b] - lo[b], 1e-3),
@@ -199,4 +219,15 @@ def plot_generated_motions(
             ax2.set_title(name)
             ax2.set_xlabel("xyz"[a] + " [m]")
             ax2.set_ylabel("xyz"[b] + " [m]")
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_generated_motions(
+    motions: Sequence[dict[str, Any]],
+    workspace: Workspace,
+    path: Path,
+    *,
+    n_poses: int = 8,
+) -> Path:
+    """:func:`figure_generated_motions` written to the PNG ``path``."""
+    return save_figure(figure_generated_motions(motions, workspace, n_poses=n_poses), path)
