@@ -65,7 +65,7 @@ def main() -> None:
         return statistics.median(times)
 
     def p_only(x) -> None:
-        cluster, _ = db.cluster_for(x)
+        cluster = db.cluster_for(x).cluster
         cluster.basis.generate(db.start, np.append(x, cluster.targets[0, 3]))
 
     rows = [

@@ -40,9 +40,10 @@ def test_rmse_rejects_different_shapes() -> None:
 
 def test_endpoint_errors_exact_values() -> None:
     y = np.array([[1.0, 1.0], [5.0, 5.0], [2.0, 0.0]])
-    start_error, goal_error = endpoint_errors(y, [1.0, 4.0], [-1.0, 4.0])
-    assert start_error == 3.0
-    assert goal_error == 5.0
+    errors = endpoint_errors(y, [1.0, 4.0], [-1.0, 4.0])
+    assert errors.start == 3.0
+    assert errors.goal == 5.0
+    assert tuple(errors) == (3.0, 5.0)
 
 
 def test_velocity_errors_exact_values() -> None:

@@ -132,9 +132,12 @@ def test_newer_schema_is_refused(saved):
 
 
 def test_missing_and_extra_arrays(saved):
+    stored = storage.read_npz(saved)
+    assert "start" in stored.arrays and stored.manifest["schema_version"] == 1
     _rewrite(saved, change_arrays=lambda a: a.pop("start"))
-    with pytest.raises(DatabaseFormatError, match=r"missing: \['start'\]"):
+    with pytest.raises(DatabaseFormatError, match=r"missing: \['start'\]") as info:
         MotionDatabase.load(saved)
+    assert info.value.field == "start"
 
 
 def test_missing_manifest_and_wrong_robot(saved, tmp_path, arm):
@@ -187,6 +190,10 @@ def test_outside_the_workspace(database):
         database.generate([0.5, -0.15, -0.25])
     m = database.generate([0.19, -0.15, -0.25], nearest=True)
     assert m.outside_workspace and m.feasible
+    lookup = database.cluster_for([0.19, -0.15, -0.25], nearest=True)
+    assert lookup.outside and lookup.cluster.region == m.region
+    inside = database.cluster_for([0.3, -0.15, -0.25])
+    assert not inside.outside and inside == (inside.cluster, False)
 
 
 def test_unreachable_frames_are_reported_not_hidden(database):

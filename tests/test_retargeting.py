@@ -176,7 +176,9 @@ def test_eq_a3_is_the_squared_misalignment(arm, rng):
     objective = PostureObjective(arm, np.array([1.0, 1, 1, 0, 0, 0, 0, 0, 0]), 1.0)
     target = _random_target(arm, rng)
     q = rng.uniform(arm.lower, arm.upper)
-    r, _ = objective.residual(q, target)
+    residual = objective.residual(q, target)
+    r = residual.rho
+    assert residual.jacobian.shape == (12, 7)
     pts = arm.positions(q)
     upper = pts.elbow - pts.shoulder
     n = target[3]

@@ -36,7 +36,8 @@ def test_round_trip_random_targets(arm: Arm) -> None:
     p = random_targets(arm, rng, 5000)
     r = np.linalg.norm(p[:, :3], axis=1)
     # the sample does cover the reach, from the folded elbow to the straight arm
-    assert r.min() < arm.reach[0] + 0.02 and r.max() > arm.reach[1] - 0.01
+    assert r.min() < arm.reach.r_min + 0.02 and r.max() > arm.reach.r_max - 0.01
+    assert arm.reach == (arm.reach.r_min, arm.reach.r_max) and arm.reach.r_min < arm.reach.r_max
     q = arm.ik(p, continuous=False)
     assert_same_p(arm.augmented(q), p)
 

@@ -66,12 +66,15 @@ def test_target_outside_the_workspace():
         ws.region_of([0.3, 0.05, 0.05])
     region, outside = ws.region_of([0.3, 0.05, 0.05], nearest=True)
     assert outside and region == ws.regions_containing([0.2, 0.05, 0.05])[0]
-    assert ws.region_of([0.05, 0.05, 0.05]) == (0, False)
+    inside = ws.region_of([0.05, 0.05, 0.05])
+    assert inside == (0, False) and inside.region == 0 and inside.outside is False
 
 
 def test_condition_points_are_the_unique_corners_and_centres():
     ws = Workspace("box", (0.0, 0.0, 0.0), (0.2, 0.3, 0.1))
-    xyz, is_centre = ws.condition_points()
+    points = ws.condition_points()
+    xyz, is_centre = points
+    assert points.xyz is xyz and points.is_centre is is_centre
     assert len(xyz) == 3 * 4 * 2 + 6 and is_centre.sum() == 6
     assert len(np.unique(np.round(xyz, 9), axis=0)) == len(xyz)
     plane = load_workspace("table")

@@ -9,6 +9,7 @@ from pcaimit.comparison.experiment import FAR_TARGETS, FarTarget, ShapeRun, run_
 from pcaimit.comparison.lasa import LasaShape, lasa_names, load_lasa
 from pcaimit.comparison.methods import Generator, MeanLinearMethod, Method, PcaimitMethod
 from pcaimit.comparison.metrics import (
+    EndpointErrors,
     endpoint_errors,
     ramp_shape_error,
     rmse,
@@ -22,6 +23,7 @@ __all__ = [
     "ComparisonResult",
     "DmpGmrMethod",
     "DmpMethod",
+    "EndpointErrors",
     "FarTarget",
     "Generator",
     "GmrMethod",

@@ -21,7 +21,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,7 +36,23 @@ from pcaimit.comparison.metrics import (
     velocity_errors,
 )
 
-__all__ = ["FAR_TARGETS", "LOO_TARGET", "FarTarget", "ShapeRun", "median_time", "run_shape"]
+__all__ = [
+    "FAR_TARGETS",
+    "LOO_TARGET",
+    "Endpoints",
+    "FarTarget",
+    "ShapeRun",
+    "median_time",
+    "run_shape",
+]
+
+
+class Endpoints(NamedTuple):
+    """A start and a goal, each shape ``(n_dims,)`` in [m]."""
+
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+
 
 #: Name of the leave-one-out case in :attr:`ShapeRun.rows` and :attr:`ShapeRun.motions`.
 LOO_TARGET = "held-out"
@@ -60,17 +76,15 @@ class FarTarget:
     start_offset: tuple[float, float] = (0.0, 0.0)
     goal_offset: tuple[float, float] = (0.0, 0.0)
 
-    def apply(
-        self, start: NDArray[np.float64], goal: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """New ``(start, goal)``, each shape ``(2,)`` in [m], from a demonstration's."""
+    def apply(self, start: NDArray[np.float64], goal: NDArray[np.float64]) -> Endpoints:
+        """New ``Endpoints(start, goal)``, each shape ``(2,)`` in [m], from a demonstration's."""
         d = start - goal
         size = float(np.linalg.norm(d))
         u = d / size
         n = np.array([-u[1], u[0]])
         new_start = start + size * (self.start_offset[0] * u + self.start_offset[1] * n)
         new_goal = goal + size * (self.goal_offset[0] * u + self.goal_offset[1] * n)
-        return new_start, new_goal
+        return Endpoints(new_start, new_goal)
 
 
 #: The far targets of case (b).

@@ -21,6 +21,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -29,6 +31,8 @@ from pcaimit.errors import InvalidValueError, ShapeError
 from pcaimit.validation import check_array, check_positive
 
 __all__ = [
+    "EndpointErrors",
+    "SimilarityMap",
     "endpoint_errors",
     "linear_ramp",
     "ramp_shape_error",
@@ -37,6 +41,25 @@ __all__ = [
     "similarity_shape_error",
     "velocity_errors",
 ]
+
+
+class EndpointErrors(NamedTuple):
+    """Errors at the two ends of a motion (in [m] for positions, [m/s] for velocities)."""
+
+    start: float
+    goal: float
+
+
+class SimilarityMap(NamedTuple):
+    """A reference carried by a similarity transform.
+
+    Attributes:
+        mapped: the mapped reference, shape ``(n_steps, 2)`` in [m].
+        scale: ``|a|`` of the transform, unitless.
+    """
+
+    mapped: NDArray[np.float64]
+    scale: float
 
 
 def _pair(y: ArrayLike, y_ref: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -60,7 +83,7 @@ def rmse(y: ArrayLike, y_ref: ArrayLike) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
 
 
-def endpoint_errors(y: ArrayLike, start: ArrayLike, goal: ArrayLike) -> tuple[float, float]:
+def endpoint_errors(y: ArrayLike, start: ArrayLike, goal: ArrayLike) -> EndpointErrors:
     """Distances ``||y(0) - start||`` and ``||y(T) - goal||``.
 
     Args:
@@ -69,13 +92,13 @@ def endpoint_errors(y: ArrayLike, start: ArrayLike, goal: ArrayLike) -> tuple[fl
         goal: shape ``(n_dims,)``, in [m].
 
     Returns:
-        ``(start_error, goal_error)`` in [m].
+        ``EndpointErrors(start, goal)`` in [m].
     """
     sizes: dict[str, int] = {}
     a = check_array(y, "y", (None, "n_dims"), sizes=sizes)
     s = check_array(start, "start", ("n_dims",), sizes=sizes)
     g = check_array(goal, "goal", ("n_dims",), sizes=sizes)
-    return float(np.linalg.norm(a[0] - s)), float(np.linalg.norm(a[-1] - g))
+    return EndpointErrors(float(np.linalg.norm(a[0] - s)), float(np.linalg.norm(a[-1] - g)))
 
 
 def velocity_errors(
@@ -83,7 +106,7 @@ def velocity_errors(
     dt: float,
     start_vel: ArrayLike | None = None,
     goal_vel: ArrayLike | None = None,
-) -> tuple[float, float]:
+) -> EndpointErrors:
     """Distances ``||y'(0) - start_vel||`` and ``||y'(T) - goal_vel||``.
 
     Args:
@@ -93,7 +116,7 @@ def velocity_errors(
         goal_vel: shape ``(n_dims,)`` in [m/s]; None is at rest.
 
     Returns:
-        ``(start_error, goal_error)`` in [m/s].
+        ``EndpointErrors(start, goal)`` in [m/s].
     """
     sizes: dict[str, int] = {}
     a = check_array(y, "y", (None, "n_dims"), sizes=sizes)
@@ -105,7 +128,7 @@ def velocity_errors(
         zero if start_vel is None else check_array(start_vel, "start_vel", ("n_dims",), sizes=sizes)
     )
     vf = zero if goal_vel is None else check_array(goal_vel, "goal_vel", ("n_dims",), sizes=sizes)
-    return (
+    return EndpointErrors(
         float(np.linalg.norm(start_velocity(a, step) - v0)),
         float(np.linalg.norm(end_velocity(a, step) - vf)),
     )
@@ -141,9 +164,7 @@ def ramp_shape_error(y: ArrayLike, y_ref: ArrayLike) -> float:
     return rmse(a - linear_ramp(a), b - linear_ramp(b))
 
 
-def similarity_map(
-    y_ref: ArrayLike, start: ArrayLike, goal: ArrayLike
-) -> tuple[NDArray[np.float64], float]:
+def similarity_map(y_ref: ArrayLike, start: ArrayLike, goal: ArrayLike) -> SimilarityMap:
     """Carry a 2D reference by the similarity transform that sends its endpoints to new ones.
 
     With points as complex numbers ``z = x + i y``, the map is ``z -> a z + c`` with
@@ -155,7 +176,8 @@ def similarity_map(
         goal: shape ``(2,)``, in [m].
 
     Returns:
-        the mapped reference, shape ``(n_steps, 2)``, and the scale ``|a|`` (unitless).
+        ``SimilarityMap(mapped, scale)``: the mapped reference, shape ``(n_steps, 2)``,
+        and the scale ``|a|`` (unitless).
 
     Raises:
         InvalidValueError: the reference starts where it ends (the map is undefined).
@@ -169,7 +191,7 @@ def similarity_map(
         raise InvalidValueError("y_ref: starts where it ends, no similarity map is defined")
     a = (complex(g[0], g[1]) - complex(s[0], s[1])) / span
     mapped = a * (z - z[0]) + complex(s[0], s[1])
-    return np.column_stack([mapped.real, mapped.imag]), float(abs(a))
+    return SimilarityMap(np.column_stack([mapped.real, mapped.imag]), float(abs(a)))
 
 
 def similarity_shape_error(

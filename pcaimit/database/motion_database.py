@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,7 +26,20 @@ from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["Motion", "MotionDatabase"]
+__all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
+
+
+class ClusterLookup(NamedTuple):
+    """The cluster used for a target.
+
+    Attributes:
+        cluster: the cluster whose basis reconstructs the motion.
+        outside: True when it is not the target's own region (target outside the
+            workspace, or its region has no cluster) and the nearest one was chosen.
+    """
+
+    cluster: Cluster
+    outside: bool
 
 
 @dataclass(frozen=True)
@@ -109,7 +122,7 @@ class MotionDatabase:
         """Samples per motion."""
         return self.clusters[0].basis.n_steps
 
-    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[Cluster, bool]:
+    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> ClusterLookup:
         """The cluster used for a target, and whether it was chosen as the nearest one.
 
         A target inside the workspace in a region without a cluster uses the populated
@@ -121,7 +134,7 @@ class MotionDatabase:
             regions = np.array(sorted(self._by_region))
             d = np.linalg.norm(self._centres[regions] - np.asarray(xyz, float), axis=1)
             cluster, outside = self._by_region[int(regions[int(np.argmin(d))])], True
-        return cluster, outside
+        return ClusterLookup(cluster, outside)
 
     # ---------------------------------------------------------------- online generation
     def _motion(

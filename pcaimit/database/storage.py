@@ -14,7 +14,7 @@ import hashlib
 import json
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from pcaimit.atomic_write import atomic_write_bytes, write_atomic
 from pcaimit.errors import DatabaseFormatError
 
-__all__ = ["SCHEMA_VERSION", "atomic_write_bytes", "read_npz", "write_npz"]
+__all__ = ["SCHEMA_VERSION", "StoredArrays", "atomic_write_bytes", "read_npz", "write_npz"]
 
 #: Version of the layout written by :func:`write_npz`; readers refuse newer ones.
 SCHEMA_VERSION = 1
@@ -57,11 +57,23 @@ def write_npz(
     return full
 
 
-def read_npz(path: Path) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
+class StoredArrays(NamedTuple):
+    """The verified content of a database file.
+
+    Attributes:
+        arrays: name -> array, every array listed in the manifest (checksums verified).
+        manifest: the parsed JSON manifest (schema version, array table, metadata).
+    """
+
+    arrays: dict[str, NDArray[Any]]
+    manifest: dict[str, Any]
+
+
+def read_npz(path: Path) -> StoredArrays:
     """Read and verify a database file.
 
     Returns:
-        ``(arrays, manifest)``.
+        ``StoredArrays(arrays, manifest)``.
 
     Raises:
         DatabaseFormatError: the file is missing, truncated, not an npz, has no or a
@@ -123,4 +135,4 @@ def read_npz(path: Path) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
             )
         if _digest(a) != meta.get("sha256"):
             raise DatabaseFormatError(path, name, f"array {name!r} fails its checksum (tampered?)")
-    return arrays, manifest
+    return StoredArrays(arrays, manifest)

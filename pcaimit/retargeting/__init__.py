@@ -9,7 +9,7 @@ time normalisation of Eq. 3.1 (:mod:`~pcaimit.retargeting.retarget_demo`).
 :class:`pcaimit.errors.RetargetingError`.
 """
 
-from pcaimit.retargeting.posture_objective import FrameSolution, PostureObjective
+from pcaimit.retargeting.posture_objective import FrameSolution, PostureObjective, WeightedResidual
 from pcaimit.retargeting.retarget_config import RetargetConfig
 from pcaimit.retargeting.retarget_demo import (
     RetargetedDemo,
@@ -33,6 +33,7 @@ __all__ = [
     "RetargetedDemo",
     "ScaledModel",
     "SegmentLengths",
+    "WeightedResidual",
     "base_from_lab_axes",
     "retarget",
     "retarget_folder",

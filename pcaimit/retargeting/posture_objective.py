@@ -34,6 +34,7 @@ joint limits, where Gauss-Newton converges only linearly).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -45,7 +46,7 @@ from pcaimit.errors import InvalidValueError
 from pcaimit.robot import Arm
 from pcaimit.validation import check_array
 
-__all__ = ["FrameSolution", "PostureObjective"]
+__all__ = ["FrameSolution", "PostureObjective", "WeightedResidual"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _POINTS = ("shoulder", "elbow", "wrist", "thumb", "pinky")
@@ -96,6 +97,14 @@ def _spd_solve(H: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.flo
     if info != 0:
         return np.asarray(np.linalg.lstsq(H, b, rcond=None)[0], dtype=np.float64)
     return np.asarray(x, dtype=np.float64)
+
+
+class WeightedResidual(NamedTuple):
+    """``rho(q)`` of Eq. A.1 (``f = rho @ rho``), shape ``(12,)``, and ``d rho / dq``,
+    shape ``(12, 7)``."""
+
+    rho: NDArray[np.float64]
+    jacobian: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -169,9 +178,7 @@ class PostureObjective:
         J *= self._sqrt_w[:, None]
         return float(r @ r)
 
-    def residual(
-        self, q: NDArray[np.float64], target: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def residual(self, q: NDArray[np.float64], target: NDArray[np.float64]) -> WeightedResidual:
         """The weighted residual ``rho(q)`` and its Jacobian.
 
         Args:
@@ -180,11 +187,11 @@ class PostureObjective:
                 upper-arm direction, shape ``(4, 3)``, arm base frame.
 
         Returns:
-            ``rho`` of shape ``(12,)`` (``f = rho @ rho``, Eq. A.1) and ``d rho / dq`` of
-            shape ``(12, 7)``.
+            ``WeightedResidual(rho, jacobian)``: ``rho`` of shape ``(12,)``
+            (``f = rho @ rho``, Eq. A.1) and ``d rho / dq`` of shape ``(12, 7)``.
         """
         self._evaluate(np.asarray(q, dtype=np.float64), target)
-        return self._r.copy(), self._J.copy()
+        return WeightedResidual(self._r.copy(), self._J.copy())
 
     def cost(self, q: NDArray[np.float64], target: NDArray[np.float64]) -> float:
         """``f(q)`` of Eq. A.1 for one frame (see :meth:`residual` for the arguments)."""

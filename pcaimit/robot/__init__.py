@@ -6,6 +6,8 @@ other 7-DOF arms. See :mod:`pcaimit.robot.arm` for the frames and units.
 
 from pcaimit.robot.arm import Arm, ArmPoints
 from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.inverse_kinematics import Reach
 from pcaimit.robot.torque_cost import TorqueCost
+from pcaimit.robot.urdf_loading import ArmModel
 
-__all__ = ["Arm", "ArmPoints", "TorqueCost", "elbow_elevation"]
+__all__ = ["Arm", "ArmModel", "ArmPoints", "Reach", "TorqueCost", "elbow_elevation"]

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_dynamics import joint_torques
-from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution
+from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution, Reach
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import cross
 from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
@@ -238,8 +238,8 @@ class Arm:
         return self._rest
 
     @property
-    def reach(self) -> tuple[float, float]:
-        """``(R_min, R_max)``: shoulder-wrist distances [m] the elbow's range allows."""
+    def reach(self) -> Reach:
+        """``Reach(r_min, r_max)``: shoulder-wrist distances [m] the elbow's range allows."""
         return self._ik.reach
 
     @property

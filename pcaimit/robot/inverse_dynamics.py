@@ -10,6 +10,7 @@ so they agree with every other velocity in pcaimit. Because that helper is linea
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -17,7 +18,14 @@ from numpy.typing import NDArray
 
 from pcaimit.derivative import derivative, second_derivative
 
-__all__ = ["derivative_matrix", "joint_torques", "trajectory_derivatives"]
+__all__ = ["JointDerivatives", "derivative_matrix", "joint_torques", "trajectory_derivatives"]
+
+
+class JointDerivatives(NamedTuple):
+    """Joint velocities ``qd`` [rad/s] and accelerations ``qdd`` [rad/s^2], ``(n_steps, nv)``."""
+
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
 
 
 @lru_cache(maxsize=32)
@@ -41,11 +49,9 @@ def derivative_matrix(n_steps: int, dt: float) -> NDArray[np.float64]:
     return d if dt == 1.0 else d / dt
 
 
-def trajectory_derivatives(
-    q: NDArray[np.float64], dt: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def trajectory_derivatives(q: NDArray[np.float64], dt: float) -> JointDerivatives:
     """Joint velocities [rad/s] and accelerations [rad/s^2] of ``q`` (n_steps, nv)."""
-    return derivative(q, dt, axis=0), second_derivative(q, dt, axis=0)
+    return JointDerivatives(derivative(q, dt, axis=0), second_derivative(q, dt, axis=0))
 
 
 def joint_torques(

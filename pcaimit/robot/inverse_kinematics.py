@@ -24,6 +24,7 @@ continuous branch leaves the joint limits and the other one does not.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +35,7 @@ from pcaimit.robot.elbow_elevation import STRAIGHT_TOL, VERTICAL_TOL
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import axis_angle_matrix
 
-__all__ = ["JOINT_LIMIT", "OK", "TOO_CLOSE", "TOO_FAR", "GeometricIK", "IKSolution"]
+__all__ = ["JOINT_LIMIT", "OK", "TOO_CLOSE", "TOO_FAR", "GeometricIK", "IKSolution", "Reach"]
 
 OK, TOO_FAR, TOO_CLOSE, JOINT_LIMIT = 0, 1, 2, 3
 #: Tolerance [rad] on joint limits and [m] on the reach before a target is refused.
@@ -42,6 +43,13 @@ LIMIT_TOL = 1e-10
 #: Distance [m] from an axis below which a point counts as on it.
 ON_AXIS_TOL = 1e-9
 _TWO_PI = 2.0 * np.pi
+
+
+class Reach(NamedTuple):
+    """Smallest and largest shoulder-wrist distance the elbow's range allows, in [m]."""
+
+    r_min: float
+    r_max: float
 
 
 @dataclass(frozen=True)
@@ -117,7 +125,7 @@ class GeometricIK:
     k: float
     c: float
     phi: float
-    reach: tuple[float, float]
+    reach: Reach
     bend_sign: float
     x_perp: NDArray[np.float64]
 
@@ -180,7 +188,7 @@ class GeometricIK:
             phi + m * np.pi for m in range(-6, 7) if lo3 <= phi + m * np.pi <= hi3
         ]
         r2 = [k - c * np.cos(t - phi) for t in thetas]
-        reach = (float(np.sqrt(max(min(r2), 0.0))), float(np.sqrt(max(r2))))
+        reach = Reach(float(np.sqrt(max(min(r2), 0.0))), float(np.sqrt(max(r2))))
         mid = 0.5 * (lo3 + hi3)
         w_mid = elbow + axis_angle_matrix(a, np.array(mid)) @ v_w
         n_mid = w_mid / np.linalg.norm(w_mid)

@@ -13,13 +13,14 @@ than numpy ops on ``(n, 3)`` stacks, whose per-call overhead dominates at that s
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
     "Axis",
+    "TwoAxisAngles",
     "Vec",
     "angle_about_axis",
     "axis_dot",
@@ -132,9 +133,14 @@ def angle_about_axis(
     return angle
 
 
-def two_axis_angles(
-    a: Axis, b: Axis, p: Vec, q: Vec, fallback_a: Any = 0.0
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+class TwoAxisAngles(NamedTuple):
+    """The two angles of subproblem 2 in [rad], each of shape ``(2, ...)`` (two branches)."""
+
+    t_a: NDArray[np.float64]
+    t_b: NDArray[np.float64]
+
+
+def two_axis_angles(a: Axis, b: Axis, p: Vec, q: Vec, fallback_a: Any = 0.0) -> TwoAxisAngles:
     """Subproblem 2: ``Rot(a, t_a) Rot(b, t_b) p = q``, both branches.
 
     The intermediate vector ``c = Rot(b, t_b) p = Rot(a, -t_a) q`` satisfies
@@ -151,7 +157,7 @@ def two_axis_angles(
         fallback_a: ``t_a`` [rad] where it is arbitrary (``q`` parallel to ``a``).
 
     Returns:
-        ``(t_a, t_b)`` in [rad], each of shape ``(2, ...)``: index 0 is the branch with
+        ``TwoAxisAngles(t_a, t_b)`` in [rad], each of shape ``(2, ...)``: index 0 is the branch with
         ``gamma >= 0``, index 1 the one with ``gamma <= 0``.
     """
     rho = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -169,4 +175,4 @@ def two_axis_angles(
     # |c - (b . c) b| = |p - (b . p) b|: degenerate only if p is along b (not for an arm)
     t_b = angle_about_axis(b, p, c, check=False)
     t_a = angle_about_axis(a, c, q, fallback_a)
-    return t_a, t_b
+    return TwoAxisAngles(t_a, t_b)

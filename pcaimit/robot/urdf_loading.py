@@ -11,16 +11,29 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from pcaimit.errors import InvalidValueError, NameNotFoundError
 
-__all__ = ["N_ARM_JOINTS", "check_frame_name", "check_joint_name", "load_arm_model"]
+__all__ = ["N_ARM_JOINTS", "ArmModel", "check_frame_name", "check_joint_name", "load_arm_model"]
 
 #: Shoulder pitch, roll, yaw; elbow; wrist yaw, pitch, roll.
 N_ARM_JOINTS = 7
+
+
+class ArmModel(NamedTuple):
+    """The Pinocchio model of an arm and where its named points are.
+
+    Attributes:
+        model: reduced fixed-base model whose joints 1..7 are the arm joints, in order.
+        frame_ids: role (``"shoulder"``, ``"elbow"``, ...) -> frame id in ``model``.
+    """
+
+    model: pin.Model
+    frame_ids: dict[str, int]
 
 
 def _valid_joint_names(model: pin.Model) -> list[str]:
@@ -58,7 +71,7 @@ def load_arm_model(
     path: str | Path,
     joints: Sequence[str],
     frames: Mapping[str, str],
-) -> tuple[pin.Model, dict[str, int]]:
+) -> ArmModel:
     """Build the Pinocchio model of a 7-DOF arm from a URDF file.
 
     Args:
@@ -68,7 +81,7 @@ def load_arm_model(
         frames: role -> frame name, e.g. ``{"shoulder": "r_shoulder", ...}``.
 
     Returns:
-        ``(model, frame_ids)``: the reduced fixed-base model whose joints 1..7 are the arm
+        ``ArmModel(model, frame_ids)``: the reduced fixed-base model whose joints 1..7 are the arm
         joints in the given order, and role -> frame id in that model.
 
     Raises:
@@ -116,4 +129,4 @@ def load_arm_model(
             f"joints: every arm joint needs finite limits lower < upper, got lower={lower}, "
             f"upper={upper}"
         )
-    return model, frame_ids
+    return ArmModel(model, frame_ids)

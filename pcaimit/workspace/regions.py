@@ -13,6 +13,7 @@ every cluster around it (METHOD.md, export).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from pcaimit.errors import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["Box", "Workspace"]
+__all__ = ["Box", "ConditionPoints", "RegionLookup", "Workspace"]
 
 #: Tolerance in [m] of the closed-box membership tests.
 MEMBERSHIP_TOLERANCE = 1e-9
@@ -51,6 +52,32 @@ class Box:
             raise InvalidValueError(
                 f"box {self.name!r}: upper {self.upper} below lower {self.lower}"
             )
+
+
+class RegionLookup(NamedTuple):
+    """The region used for a target.
+
+    Attributes:
+        region: its index (C order over the region grid).
+        outside: True when the target is outside the workspace and the nearest region
+            was chosen.
+    """
+
+    region: int
+    outside: bool
+
+
+class ConditionPoints(NamedTuple):
+    """Positions of the condition sets of a workspace.
+
+    Attributes:
+        xyz: shape ``(n_points, 3)`` in [m]: region corners first (C order over the
+            corner grid), then region centres in region order.
+        is_centre: shape ``(n_points,)``, True for the region centres.
+    """
+
+    xyz: NDArray[np.float64]
+    is_centre: NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -164,7 +191,7 @@ class Workspace:
         gap = np.maximum(np.maximum(b[:, 0] - p, p - b[:, 1]), 0.0)
         return np.asarray(np.linalg.norm(gap, axis=1), dtype=np.float64)
 
-    def region_of(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[int, bool]:
+    def region_of(self, xyz: ArrayLike, *, nearest: bool = False) -> RegionLookup:
         """The region used for a target (the lowest index if it lies on a shared face).
 
         Args:
@@ -172,17 +199,18 @@ class Workspace:
             nearest: outside the workspace, return the nearest region instead of raising.
 
         Returns:
-            ``(region, outside)``: ``outside`` is True when ``nearest`` chose the region.
+            ``RegionLookup(region, outside)``: ``outside`` is True when ``nearest`` chose
+            the region.
 
         Raises:
             TargetOutsideWorkspaceError: outside the workspace and ``nearest`` is False.
         """
         found = self.regions_containing(xyz)
         if found:
-            return found[0], False
+            return RegionLookup(found[0], False)
         dist = self.distance_to_regions(xyz)
         if nearest:
-            return int(np.argmin(dist)), True
+            return RegionLookup(int(np.argmin(dist)), True)
         p = np.asarray(xyz, dtype=float)
         raise TargetOutsideWorkspaceError(
             f"target ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) m is outside workspace "
@@ -190,12 +218,13 @@ class Workspace:
             "nearest region); pass nearest=True to use the nearest region"
         )
 
-    def condition_points(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    def condition_points(self) -> ConditionPoints:
         """Positions of the condition sets: every region corner (shared ones once) and centre.
 
         Returns:
-            ``(xyz, is_centre)``: shape ``(n_points, 3)`` in [m] and ``(n_points,)``; corners
-            first in C order over the corner grid, then centres in region order.
+            ``ConditionPoints(xyz, is_centre)``: shape ``(n_points, 3)`` in [m] and
+            ``(n_points,)``; corners first in C order over the corner grid, then centres
+            in region order.
         """
         lo = np.asarray(self.lower)
         hi = np.asarray(self.upper)
@@ -210,4 +239,4 @@ class Workspace:
         # a flat axis makes the centre coincide with nothing, but keep points unique anyway
         _, first = np.unique(np.round(xyz, 9), axis=0, return_index=True)
         keep = np.sort(first)
-        return xyz[keep], is_centre[keep]
+        return ConditionPoints(xyz[keep], is_centre[keep])
