@@ -124,7 +124,10 @@ class UnreachableTargetError(PcaimitError, ValueError):
         self.frames: tuple[Frame, ...] = tuple(frames)
         self.reasons: tuple[str, ...] = tuple(reasons)
         if len(self.frames) != len(self.reasons) or not self.frames:
-            raise ValueError("UnreachableTargetError: need one reason per frame, >= 1 frame")
+            raise InvalidValueError(
+                "UnreachableTargetError: need one reason per frame and at least one frame, got "
+                f"{len(self.frames)} frames and {len(self.reasons)} reasons"
+            )
         self.targets: NDArray[np.float64] | None = (
             None if targets is None else np.asarray(targets, dtype=np.float64)
         )
