@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_dynamics import joint_torques
@@ -36,7 +37,7 @@ from pcaimit.validation import check_array, check_finite, check_positive
 __all__ = ["DEFAULT_URDF", "HRP2_JOINTS", "HRP2_REST_POSTURE", "Arm", "ArmPoints"]
 
 #: The bundled HRP-2-like right arm (``<repo>/data/robots/``).
-DEFAULT_URDF = Path(__file__).resolve().parents[2] / "data" / "robots" / "hrp2_right_arm.urdf"
+DEFAULT_URDF = bundled_path("robots", "hrp2_right_arm.urdf")
 #: Its joints: shoulder pitch, roll, yaw; elbow pitch; wrist yaw, pitch, roll.
 HRP2_JOINTS = (
     "r_shoulder_pitch",
