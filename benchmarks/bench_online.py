@@ -22,7 +22,7 @@ import numpy as np
 
 from pcaimit.case_study import bundled_demo_folder, common_start
 from pcaimit.database import MotionDatabase
-from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import load_workspace
 
@@ -65,7 +65,7 @@ def main() -> None:
         return statistics.median(times)
 
     def p_only(x) -> None:
-        cluster, _ = db.cluster_for(x)
+        cluster = db.cluster_for(x).cluster
         cluster.basis.generate(db.start, np.append(x, cluster.targets[0, 3]))
 
     rows = [

@@ -11,6 +11,7 @@ the threads of an executor.
 
 from __future__ import annotations
 
+import hashlib
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,14 +23,14 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit.bundled_data import bundled_path
-from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError, UnreachableTargetError
+from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_dynamics import joint_torques
-from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution
+from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution, Reach
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import cross
 from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
-from pcaimit.robot.unreachable import unreachable_message
+from pcaimit.robot.unreachable import unreachable_error
 from pcaimit.robot.urdf_loading import N_ARM_JOINTS, load_arm_model
 from pcaimit.validation import check_array, check_finite, check_positive
 
@@ -125,15 +126,24 @@ class Arm:
         )
 
     def digest(self) -> str:
-        """SHA-256 (hex) of what defines the arm: its Pinocchio model, the frames of the
-        roles, the rest posture and the name. Equal arms give equal digests (a cache key)."""
-        import hashlib
-        import pickle
+        """SHA-256 (hex) of what defines the arm, a key for caching results computed with it.
 
-        h = hashlib.sha256(pickle.dumps(self._model))
-        h.update(repr(sorted(self._frame_ids.items())).encode())
-        h.update(np.ascontiguousarray(self._rest, dtype=np.float64).tobytes())
-        h.update(self._name.encode())
+        Hashes, type-tagged: the Pinocchio model (its serialisation archive: kinematic tree,
+        placements, inertias, joint limits), the role -> frame id and frame name table,
+        the rest posture (float64 bytes) and the name. Equal arms (built from the same
+        model, frames, rest posture and name, in any process, or unpickled) give equal
+        digests; changing any of them changes the digest.
+        """
+        h = hashlib.sha256(b"pcaimit.robot.Arm\0")
+        model = self._model.saveToString().encode()
+        h.update(f"model:{len(model)}\0".encode())
+        h.update(model)
+        for role, fid in sorted(self._frame_ids.items()):
+            h.update(f"frame:{role!r}={fid}:{str(self._model.frames[fid].name)!r}\0".encode())
+        rest = np.ascontiguousarray(self._rest, dtype="<f8")
+        h.update(f"rest:{rest.shape}\0".encode())
+        h.update(rest.tobytes())
+        h.update(f"name:{self._name!r}\0".encode())
         return h.hexdigest()
 
     def _buffer(self) -> pin.Data:
@@ -229,8 +239,8 @@ class Arm:
         return self._rest
 
     @property
-    def reach(self) -> tuple[float, float]:
-        """``(R_min, R_max)``: shoulder-wrist distances [m] the elbow's range allows."""
+    def reach(self) -> Reach:
+        """``Reach(r_min, r_max)``: shoulder-wrist distances [m] the elbow's range allows."""
         return self._ik.reach
 
     @property
@@ -244,10 +254,7 @@ class Arm:
 
     def _point_id(self, point: str) -> int:
         if point not in self._frame_ids:
-            raise NameNotFoundError(
-                f"point {point!r} is not defined for arm {self._name!r}; valid points: "
-                + ", ".join(self.point_names)
-            )
+            raise NameNotFoundError("point", point, self.point_names, where=f"arm {self._name!r}")
         return self._frame_ids[point]
 
     def position(self, q: ArrayLike, point: str) -> NDArray[np.float64]:
@@ -377,13 +384,11 @@ class Arm:
 
         Raises:
             UnreachableTargetError: some target is too far, too close or needs a joint
-                beyond its limit; names the first such frame and the reason.
+                beyond its limit; ``frames`` and ``reasons`` list every such frame.
         """
         p, sol = self._solve(p, q_ref, continuous)
         if not sol.ok.all():
-            raise UnreachableTargetError(
-                unreachable_message(p, sol, self._joint_names, self._lower, self._upper, self.reach)
-            )
+            raise unreachable_error(p, sol, self._joint_names, self._lower, self._upper, self.reach)
         return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
 
     def reachable(
