@@ -14,7 +14,7 @@ from pcaimit.case_study import bundled_demo_folder, case_name, find_capture_file
 from pcaimit.errors import InvalidValueError
 from pcaimit.evolution import EvolutionConfig
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
-from pcaimit.mocap.retargeting import RetargetConfig
+from pcaimit.retargeting import RetargetConfig
 from pcaimit.robot import Arm
 
 __all__ = ["PipelineConfig", "RobotSpec"]

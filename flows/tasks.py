@@ -33,7 +33,7 @@ from pcaimit.case_study import (
 from pcaimit.database import MotionDatabase
 from pcaimit.evolution import EvolutionConfig, EvolutionResult, OffspringResult, OffspringTask
 from pcaimit.mocap import MarkerMap, MarkerSet
-from pcaimit.mocap.retargeting import RetargetedDemo
+from pcaimit.retargeting import RetargetedDemo
 from pcaimit.robot import Arm
 from pcaimit.workspace import ConditionSets, find_condition_sets
 from pcaimit.workspace.regions import Workspace

@@ -41,18 +41,9 @@ def _read_json(path: Path, what: str) -> Any:
 
 def _marker_map(path: Path | None) -> Any:
     """The marker map of ``--marker-map`` (default :data:`DEFAULT_MARKER_MAP`)."""
-    from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
+    from pcaimit.mocap import DEFAULT_MARKER_MAP, load_marker_map
 
-    if path is None:
-        return DEFAULT_MARKER_MAP
-    raw = _read_json(path, "marker map")
-    if not isinstance(raw, dict):
-        raise UsageError(f"{path}: expected a JSON object of labels")
-    try:
-        fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
-        return MarkerMap(**fields)
-    except TypeError as exc:
-        raise UsageError(f"{path}: {exc}") from None
+    return DEFAULT_MARKER_MAP if path is None else load_marker_map(path)
 
 
 def pipeline_configs(args: argparse.Namespace) -> list[Any]:

@@ -21,7 +21,7 @@ from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import TooFewDemonstrationsError
 from pcaimit.evolution import Primitive
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap, MarkerSet, read_markers
-from pcaimit.mocap.retargeting import RetargetConfig, RetargetedDemo, retarget
+from pcaimit.retargeting import RetargetConfig, RetargetedDemo, retarget
 from pcaimit.robot import Arm
 
 __all__ = [
@@ -81,7 +81,7 @@ def retarget_demonstrations(
     config: RetargetConfig | None = None,
     map_fn: Mapper | None = None,
 ) -> tuple[RetargetedDemo, ...]:
-    """Retarget every recording to the robot (:func:`pcaimit.mocap.retargeting.retarget`).
+    """Retarget every recording to the robot (:func:`pcaimit.retargeting.retarget`).
 
     Args:
         recordings: the read capture files (:func:`read_demonstrations`).

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from pcaimit.case_study.demonstrations import common_start
 from pcaimit.database import MotionDatabase
 from pcaimit.evolution import EvolutionResult, Primitive
-from pcaimit.mocap.retargeting import RetargetedDemo
+from pcaimit.retargeting import RetargetedDemo
 from pcaimit.workspace import ConditionSets
 from pcaimit.workspace.regions import Workspace
 

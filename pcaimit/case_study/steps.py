@@ -34,7 +34,7 @@ from pcaimit.evolution import (
     evolve,
 )
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
-from pcaimit.mocap.retargeting import RetargetConfig, RetargetedDemo
+from pcaimit.retargeting import RetargetConfig, RetargetedDemo
 from pcaimit.robot import Arm
 from pcaimit.workspace import ConditionSets, find_condition_sets, load_workspace
 from pcaimit.workspace.regions import Workspace
