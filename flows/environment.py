@@ -3,7 +3,8 @@
 :func:`configure` must run before prefect or mlflow is imported (both read their settings
 at import); the command line calls it first thing. :func:`prefect_server` starts one
 temporary Prefect API server for a whole run and exports its address, so that process-pool
-and Dask workers talk to it instead of each starting their own (ECOSYSTEM.md).
+and Dask workers talk to it instead of each starting their own (which costs seconds per
+worker).
 """
 
 from __future__ import annotations

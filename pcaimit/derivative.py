@@ -2,7 +2,7 @@
 
 Velocities of demonstrations, of principal components, of joint trajectories (for the
 inverse dynamics) and the velocity boundary conditions of Eq. 2.5 are all computed here, so
-that they agree with each other exactly (METHOD.md: "one derivative helper for the whole
+that they agree with each other exactly (docs/method.md: "one derivative helper for the whole
 package").
 
 The scheme is second-order finite differences on a uniform grid: central differences in

@@ -1,4 +1,4 @@
-"""The numeric core never imports the pipeline's tools (STYLE.md: pure core, thin edges)."""
+"""The numeric core never imports the pipeline's tools (pure core, thin edges)."""
 
 from __future__ import annotations
 

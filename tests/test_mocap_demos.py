@@ -212,7 +212,7 @@ def test_minimum_jerk_boundary_conditions():
 
 
 def _elevation(s, e, w):
-    """q_E of METHOD.md Section 3.1, written independently of the generator."""
+    """q_E of docs/method.md Section 3.1, written independently of the generator."""
     n = (w - s) / np.linalg.norm(w - s, axis=1, keepdims=True)
     down = np.array([0.0, 0.0, -1.0])
     u = down - (n @ down)[:, None] * n

@@ -1,4 +1,4 @@
-"""Elbow elevation angle q_E (METHOD.md) against hand-built configurations."""
+"""Elbow elevation angle q_E (docs/method.md) against hand-built configurations."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The reproduction of Chapter 4 beside the thesis's own numbers (METHOD.md's table)."""
+"""The reproduction of Chapter 4 beside the thesis's own numbers (the table of docs/method.md)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pcaimit.case_study.result import CaseStudyResult
 
 __all__ = ["THESIS", "chapter4_table"]
 
-#: The thesis's Chapter 4 numbers (METHOD.md table).
+#: The thesis's Chapter 4 numbers (the table of docs/method.md).
 THESIS: dict[str, dict[str, Any]] = {
     "table": {
         "demonstrations": 16,
@@ -29,7 +29,7 @@ THESIS: dict[str, dict[str, Any]] = {
 
 
 def chapter4_table(results: Sequence[CaseStudyResult]) -> str:
-    """The table of METHOD.md's Chapter 4 section, ours beside the thesis's."""
+    """The Chapter 4 table of docs/method.md, ours beside the thesis's."""
     rows = []
     for r in results:
         th = THESIS.get(r.case, {})

@@ -245,7 +245,7 @@ class ArmMarkers:
 #: Map for the bundled demonstrations (``data/demos``): one marker per point.
 DEFAULT_MARKER_MAP = MarkerMap()
 
-#: Map for the pyomeca upper-limb marker set (the lab recordings in shared/fixtures/mocap):
+#: Map for the pyomeca upper-limb marker set (the lab recordings behind PCAIMIT_MOCAP_FIXTURES):
 #: acromion tip, midpoint of the epicondyles, midpoint of the radial and ulnar styloids,
 #: 2nd and 5th metacarpal heads.
 PYOMECA_MARKER_MAP = MarkerMap(

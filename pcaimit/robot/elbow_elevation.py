@@ -1,4 +1,4 @@
-"""The elbow elevation angle ``q_E`` (METHOD.md, Appendix B, Fig. B.1) and its inverse.
+"""The elbow elevation angle ``q_E`` (docs/method.md, Appendix B, Fig. B.1) and its inverse.
 
 With shoulder ``s``, elbow ``e`` and wrist ``w`` in the arm base frame (x forward, y left,
 z up), axis ``n = (w - s) / |w - s|``, ``u`` the downward vertical ``(0, 0, -1)`` projected
@@ -73,7 +73,7 @@ def elbow_elevation(
     *,
     bend_direction: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
-    """Elbow elevation angle ``q_E = atan2(n . (u x d), u . d)`` (METHOD.md, Fig. B.1).
+    """Elbow elevation angle ``q_E = atan2(n . (u x d), u . d)`` (docs/method.md, Fig. B.1).
 
     Args:
         shoulder: shoulder centre ``s``, shape ``(..., 3)`` in [m].

@@ -13,7 +13,7 @@ For a shoulder with three intersecting axes, a revolute elbow and a wrist:
    (shoulder-wrist direction, elbow direction) onto the world pair; it is split into the
    three shoulder angles with Paden-Kahan subproblems 2 and 1 (two branches).
 4. **Wrist**: the wrist joints are held at the arm's rest values (the hand orientation is
-   not constrained by the case studies; METHOD.md leaves the choice to us).
+   not constrained by the case studies; docs/method.md leaves the choice to us).
 
 Branches: the elbow branch keeps the bending side of the reference posture; the shoulder
 branch is the one closest to the reference at the first frame and then the continuous

@@ -23,7 +23,7 @@ and ends at rest at its target. For one reach of duration ``T`` sampled at ``t_k
 3. Shoulder: the origin plus a smooth drift of a few mm with the reach (forward/up) and a
    slow sway (1-2 mm, 0.2-0.6 Hz), both zero at ``t = 0``.
 4. Elbow: 2-link geometry from shoulder ``s``, wrist ``w`` and the swivel (elbow
-   elevation) angle ``phi`` of METHOD.md Section 3.1: with ``n = (w - s)/D``, ``u`` the
+   elevation) angle ``phi`` of docs/method.md Section 3.1: with ``n = (w - s)/D``, ``u`` the
    downward vertical projected onto the plane normal to ``n`` and ``v = n x u``,
    ``e = s + a n + r (cos(phi) u + sin(phi) v)``, ``a = (L1^2 - L2^2 + D^2) / (2 D)``,
    ``r = sqrt(L1^2 - a^2)``. So ``|e - s| = L1`` and ``|w - e| = L2`` exactly, and

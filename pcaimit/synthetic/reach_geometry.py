@@ -1,7 +1,7 @@
 """Geometry of a human reach: minimum-jerk time profile and the 2-link elbow position.
 
 Used by :mod:`pcaimit.synthetic` to build the bundled demonstrations. The swivel
-angle ``phi`` is the elbow elevation angle ``q_E`` of METHOD.md Section 3.1: zero with the
+angle ``phi`` is the elbow elevation angle ``q_E`` of docs/method.md Section 3.1: zero with the
 elbow hanging lowest, measured about the shoulder-wrist axis.
 """
 
@@ -72,7 +72,7 @@ def elbow_from_swivel(
     ``e = s + a n + r (cos(phi) u + sin(phi) v)`` with ``n = (w - s)/D``, ``u`` the
     downward vertical projected onto the plane normal to ``n``, ``v = n x u``,
     ``a = (L1^2 - L2^2 + D^2) / (2 D)``, ``r = sqrt(L1^2 - a^2)``; ``phi = 0`` puts the
-    elbow lowest (the elevation angle ``q_E`` of METHOD.md Section 3.1 equals ``phi``).
+    elbow lowest (the elevation angle ``q_E`` of docs/method.md Section 3.1 equals ``phi``).
 
     Args:
         shoulder, wrist: shape ``(n, 3)`` in [m].

@@ -5,7 +5,7 @@ positions come from :meth:`Workspace.condition_points`; those the arm cannot rea
 its joint limits for *any* ``q_E`` are dropped before the evolution (the ``*`` points of
 Fig. 3.6/3.7), with the reason recorded. For the others the set of feasible ``q_E`` (on a
 grid) is kept: the evolution picks each condition set's ``q_E`` from its parents
-(METHOD.md: distance-weighted mean of the parents' final ``q_E``) and needs to know
+(docs/method.md: distance-weighted mean of the parents' final ``q_E``) and needs to know
 whether that value is reachable.
 """
 

@@ -7,7 +7,7 @@ thickness; for membership such a flat region counts as a slab of ``region_size``
 on the plane (a target a few mm above the table plane is in it). Regions are *closed*
 boxes: a point on a face shared by two regions belongs to both
 (:meth:`Workspace.regions_containing`), which is how a primitive on a shared corner joins
-every cluster around it (METHOD.md, export).
+every cluster around it (docs/method.md, export).
 """
 
 from __future__ import annotations
