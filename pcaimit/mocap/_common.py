@@ -131,3 +131,24 @@ def build_marker_set(
     if duplicates:
         raise MocapFormatError(f"{path}: duplicate marker labels {duplicates}")
     return MarkerSet(tuple(names), positions, float(rate), path)
+
+
+def check_field_count(parts: list[str], width: int, path: Path, where: str) -> None:
+    """Check that a data row has ``width`` fields, trailing empty ones aside.
+
+    A row with fewer fields is truncated; a row with a non-empty field beyond ``width`` has
+    an extra field somewhere, which would shift every later column onto the wrong marker.
+
+    Raises:
+        MocapFormatError: names the file, the line and both counts.
+    """
+    if len(parts) < width:
+        raise MocapFormatError(
+            f"{path}: {where} has {len(parts)} fields, expected {width}: truncated or corrupted"
+        )
+    extra = [k for k in range(width, len(parts)) if parts[k].strip()]
+    if extra:
+        raise MocapFormatError(
+            f"{path}: {where} has {extra[-1] + 1} fields, expected {width}: an extra field "
+            "shifts every later column (corrupted)"
+        )

@@ -158,6 +158,26 @@ def _check_structure(data: bytes, path: Path) -> int:
                     f"{path}: ANALOG:{name} is missing or shorter than ANALOG:USED = "
                     f"{n_analogs} (corrupted)"
                 )
+    # The data must start after the parameter section: a start block inside the header or
+    # the parameters makes the reader decode parameter bytes as coordinates (1e35 m).
+    header_start = struct.unpack_from(endian + "H", data, 16)[0]
+    param_start = ints("POINT", "DATA_START")
+    for where, block in (
+        ("header word 9", header_start),
+        ("POINT:DATA_START", param_start[0] % 0x10000 if param_start else None),
+    ):
+        if block is None:
+            continue
+        if (block - 1) * _BLOCK < end:
+            raise MocapFormatError(
+                f"{path}: {where} puts the data at block {block}, inside the header and "
+                f"parameter section (blocks 1-{end // _BLOCK}): corrupted"
+            )
+        if (block - 1) * _BLOCK >= len(data):
+            raise MocapFormatError(
+                f"{path}: {where} puts the data at block {block}, past the end of the file "
+                f"({len(data)} bytes): truncated or corrupted"
+            )
     first, last = struct.unpack_from(endian + "HH", data, 6)
     return 0 if last == 0xFFFF else max(last - first + 1, 0)
 

@@ -25,7 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from pcaimit.errors import MocapFormatError, MocapFormatWarning
-from pcaimit.mocap._common import build_marker_set, metres_per_unit, parse_float, read_text
+from pcaimit.mocap._common import (
+    build_marker_set,
+    check_field_count,
+    metres_per_unit,
+    parse_float,
+    read_text,
+)
 from pcaimit.mocap.marker_set import MarkerSet
 
 __all__ = ["read_trc", "write_trc"]
@@ -103,11 +109,7 @@ def read_trc(path: str | Path, *, strict: bool = False) -> MarkerSet:
             continue
         parts = line.split(delimiter)
         where = f"line {line_no}"
-        if len(parts) < width:
-            raise MocapFormatError(
-                f"{path}: {where} has {len(parts)} fields, expected {width} "
-                f"(Frame#, Time and 3 x {n_markers} coordinates): truncated or corrupted"
-            )
+        check_field_count(parts, width, path, f"{where} (Frame#, Time, 3 x {n_markers} values)")
         frame_numbers.append(parse_float(parts[0], path, f"{where}, Frame#"))
         rows.append(
             [parse_float(v, path, f"{where}, column {k + 3}") for k, v in enumerate(parts[2:width])]

@@ -21,12 +21,33 @@ from pathlib import Path
 import numpy as np
 
 from pcaimit.errors import MocapFormatError
-from pcaimit.mocap._common import build_marker_set, metres_per_unit, parse_float, read_text
+from pcaimit.mocap._common import (
+    build_marker_set,
+    check_field_count,
+    metres_per_unit,
+    parse_float,
+    read_text,
+)
 from pcaimit.mocap.marker_set import MarkerSet
 
 __all__ = ["read_vicon_csv"]
 
 _SECTION = "Trajectories"
+
+
+def _check_section_end(rest: list[str], line_no: int, path: Path) -> None:
+    """An empty line ends the section, unless frames follow it (a blank or comma-only line
+    inside the data: the rest of the recording would be dropped silently)."""
+    for k, line in enumerate(rest):
+        if not line.strip(", \t"):
+            continue
+        first = line.split(",")[0].strip()
+        if first.isdigit():
+            raise MocapFormatError(
+                f"{path}: line {line_no} is empty inside the '{_SECTION}' data (frames go on at "
+                f"line {line_no + 1 + k}): corrupted"
+            )
+        return
 
 
 def read_vicon_csv(path: str | Path) -> MarkerSet:
@@ -92,16 +113,15 @@ def read_vicon_csv(path: str | Path) -> MarkerSet:
         scales[j] = metres_per_unit(unit, path, f"line {head + 5} (units), column {j + 3}")
     rows: list[list[float]] = []
     frames: list[float] = []
-    for line_no, line in enumerate(lines[head + 5 :], start=head + 6):
+    data = lines[head + 5 :]
+    for k, line in enumerate(data):
+        line_no = head + 6 + k
         if not line.strip(", \t"):
-            break  # end of the section
+            _check_section_end(data[k + 1 :], line_no, path)
+            break
         parts = line.split(",")
         where = f"line {line_no}"
-        if len(parts) < n_columns:
-            raise MocapFormatError(
-                f"{path}: {where} has {len(parts)} fields, expected {n_columns}: truncated "
-                "or corrupted"
-            )
+        check_field_count(parts, n_columns, path, where)
         frames.append(parse_float(parts[0], path, f"{where}, Frame"))
         rows.append(
             [
