@@ -13,12 +13,38 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
-__all__ = ["atomic_write_bytes", "staged_directory", "write_atomic", "write_atomic_path"]
+__all__ = [
+    "atomic_write_bytes",
+    "current_umask",
+    "staged_directory",
+    "write_atomic",
+    "write_atomic_path",
+]
+
+
+_UMASK_LOCK = threading.Lock()
+
+
+def current_umask() -> int:
+    """The process's file-mode creation mask (read without changing it where the system
+    tells, else set and restored under a lock)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    with _UMASK_LOCK:  # pragma: no cover - not Linux
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask  # pragma: no cover
 
 
 def write_atomic_path(path: Path, write: Callable[[Path], object]) -> Path:
@@ -44,6 +70,8 @@ def write_atomic_path(path: Path, write: Callable[[Path], object]) -> Path:
         write(tmp)
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
+        # mkstemp creates the file 0600; give it the mode a plain open() would have
+        os.chmod(tmp, 0o666 & ~current_umask())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -40,10 +40,19 @@ def load_workspace(case: str | Path) -> Workspace:
         raw = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise WorkspaceFormatError(path, None, f"cannot read the workspace file ({exc})") from None
+    if not isinstance(raw, dict):
+        raise WorkspaceFormatError(
+            path, None, f"expected a JSON object with name, lower, upper, got {type(raw).__name__}"
+        )
+    furniture_raw = raw.get("furniture", ())
+    if not isinstance(furniture_raw, list | tuple) or not all(
+        isinstance(b, dict) for b in furniture_raw
+    ):
+        raise WorkspaceFormatError(path, "furniture", "furniture must be a list of objects")
     try:
         furniture = tuple(
             Box(name=str(b["name"]), lower=tuple(b["lower"]), upper=tuple(b["upper"]))
-            for b in raw.get("furniture", ())
+            for b in furniture_raw
         )
         return Workspace(
             name=str(raw["name"]),

@@ -21,10 +21,14 @@ from numpy.typing import ArrayLike, NDArray
 from pcaimit.errors import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["Box", "ConditionPoints", "RegionLookup", "Workspace"]
+__all__ = ["MAX_REGIONS", "Box", "ConditionPoints", "RegionLookup", "Workspace"]
 
 #: Tolerance in [m] of the closed-box membership tests.
 MEMBERSHIP_TOLERANCE = 1e-9
+
+#: Most regions a workspace may have: every region gets a cluster and nine condition sets
+#: get checked per region, so a tiny ``region_size`` would exhaust memory before any error.
+MAX_REGIONS = 100_000
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,12 @@ class Workspace:
                 f"workspace {self.name!r}: upper {tuple(hi)} is below lower {tuple(lo)}"
             )
         counts = extent / size
+        n_regions = float(np.prod(np.maximum(np.round(counts), 1.0)))
+        if not n_regions <= MAX_REGIONS:
+            raise InvalidValueError(
+                f"workspace {self.name!r}: region_size {size} m splits the box into "
+                f"{n_regions:.3g} regions, more than {MAX_REGIONS}; use larger regions"
+            )
         whole = np.round(counts)
         if np.any(np.abs(counts - whole) > 1e-6):
             raise InvalidValueError(
