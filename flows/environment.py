@@ -10,10 +10,14 @@ worker).
 from __future__ import annotations
 
 import os
+import subprocess
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
+
+from .server_watchdog import start_watchdog
 
 __all__ = ["STATE_DIR", "configure", "prefect_server", "result_store"]
 
@@ -90,6 +94,30 @@ def _drain() -> None:
     time.sleep(_SETTLE)  # let the server's own services write what they received
 
 
+def _server_log() -> Path:
+    """``<PREFECT_HOME>/server.log``: where the temporary server's own output goes."""
+    home = Path(os.environ.get("PREFECT_HOME", str(STATE_DIR / "prefect" / "home")))
+    home.mkdir(parents=True, exist_ok=True)
+    return home / "server.log"
+
+
+@contextmanager
+def _server_output_to(log: Path) -> Iterator[None]:
+    """Let a child process started in the block write its stdout and stderr to ``log``
+    (the server's shutdown tracebacks belong in a log, not in the user's terminal)."""
+    saved = [os.dup(1), os.dup(2)]
+    with open(log, "ab") as fh:
+        try:
+            os.dup2(fh.fileno(), 1)
+            os.dup2(fh.fileno(), 2)
+            yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+
+
 @contextmanager
 def prefect_server(timeout: int = 120) -> Iterator[str]:
     """The Prefect API for this run: the configured one, or one temporary server.
@@ -97,7 +125,10 @@ def prefect_server(timeout: int = 120) -> Iterator[str]:
     If ``PREFECT_API_URL`` is set (a real server, or ``prefect_test_harness``), it is used;
     otherwise one temporary server (sqlite under ``PREFECT_HOME``) is started, its URL
     put into the settings and into ``os.environ`` (inherited by worker processes), and
-    stopped on exit.
+    stopped on exit. Its own output (the shutdown tracebacks of its services among it)
+    goes to ``<PREFECT_HOME>/server.log``, and a guard process
+    (:mod:`pcaimit_flows.server_watchdog`) stops it if this process dies without a chance
+    to (``kill -9``).
 
     Yields:
         the API URL.
@@ -109,7 +140,19 @@ def prefect_server(timeout: int = 120) -> Iterator[str]:
     if current:
         yield str(current)
         return
-    server = SubprocessASGIServer()
+
+    guards: list[subprocess.Popen[bytes]] = []
+
+    class GuardedServer(SubprocessASGIServer):
+        """The temporary server, its output in a log file, a guard beside each process."""
+
+        def _run_uvicorn_command(self) -> subprocess.Popen[Any]:
+            with _server_output_to(_server_log()):
+                process = super()._run_uvicorn_command()
+            guards.append(start_watchdog(process.pid))
+            return process
+
+    server = GuardedServer()
     server.start(timeout=timeout)
     previous = os.environ.get("PREFECT_API_URL")
     os.environ["PREFECT_API_URL"] = server.api_url
@@ -125,3 +168,6 @@ def prefect_server(timeout: int = 120) -> Iterator[str]:
         else:
             os.environ["PREFECT_API_URL"] = previous
         server.stop()
+        for guard in guards:
+            guard.terminate()
+            guard.wait()

@@ -1,0 +1,73 @@
+"""``kill -9`` of ``pcaimit run`` leaves no process of it behind: the temporary Prefect
+server's guard stops the server within seconds; a normal end prints no server traceback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.pipeline
+
+
+def _processes_with_home(home: Path) -> dict[int, str]:
+    """pid -> command line of every process whose environment has ``PREFECT_HOME=home``."""
+    out = {}
+    want = f"PREFECT_HOME={home}".encode()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            env = (entry / "environ").read_bytes().split(b"\0")
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if want in env:
+            out[int(entry.name)] = cmd
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")
+def test_kill_9_of_a_run_leaves_no_server_behind(tmp_path):
+    home = tmp_path / "prefect-home"
+    env = {
+        **os.environ,
+        "PREFECT_HOME": str(home),
+        "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(tmp_path / "results"),
+    }
+    env.pop("PREFECT_API_URL", None)
+    run = subprocess.Popen(
+        [sys.executable, "-m", "pcaimit_flows.cli", "run", "--case", "table", "--no-track"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        server = {}
+        while time.monotonic() < deadline and run.poll() is None:
+            server = {p: c for p, c in _processes_with_home(home).items() if "create_app" in c}
+            if server and (home / "server.log").exists():
+                break
+            time.sleep(0.2)
+        assert server, "the temporary server never started"
+        time.sleep(1.0)  # the guard starts right after the server answers
+        os.kill(run.pid, signal.SIGKILL)
+        run.wait()
+        deadline = time.monotonic() + 10
+        left = _processes_with_home(home)
+        while left and time.monotonic() < deadline:
+            time.sleep(0.2)
+            left = _processes_with_home(home)
+        assert not left, f"left behind 10 s after kill -9: {left}"
+    finally:
+        if run.poll() is None:
+            run.kill()
+        for pid in _processes_with_home(home):
+            os.kill(pid, signal.SIGKILL)
