@@ -19,8 +19,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
+from pcaimit.errors import OutputError
+
 __all__ = [
     "atomic_write_bytes",
+    "check_writable_folder",
     "current_umask",
     "staged_directory",
     "write_atomic",
@@ -62,8 +65,13 @@ def write_atomic_path(path: Path, write: Callable[[Path], object]) -> Path:
         ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    if path.is_dir():
+        raise OutputError(path, "is a folder; expected a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(path, f"cannot write here ({exc.strerror or exc})") from None
     os.close(fd)
     tmp = Path(name)
     try:
@@ -101,6 +109,33 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
     return write_atomic(path, lambda fh: fh.write(data))
 
 
+def check_writable_folder(folder: Path) -> Path:
+    """Check, before any work whose results go there, that ``folder`` can receive files.
+
+    Nothing is created: an existing folder, or else its nearest existing parent (where
+    the folder would be made), must take a file (a temporary one, removed at once).
+
+    Returns:
+        ``folder``.
+
+    Raises:
+        OutputError: a file stands where the folder or one of its parents should be, or
+            the place is not writable (permissions, a read-only file system).
+    """
+    folder = Path(folder)
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(folder, f"cannot hold outputs: {probe} is a file, not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        raise OutputError(folder, f"cannot write outputs here ({exc.strerror or exc})") from None
+    return folder
+
+
 @contextmanager
 def staged_directory(target: Path) -> Iterator[Path]:
     """A staging folder whose files are moved into ``target`` only if the block completes.
@@ -113,6 +148,7 @@ def staged_directory(target: Path) -> Iterator[Path]:
         the staging folder, to write the outputs into.
     """
     target = Path(target)
+    check_writable_folder(target.parent)
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
     try:

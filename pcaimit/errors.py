@@ -30,6 +30,7 @@ __all__ = [
     "MocapFormatError",
     "MocapFormatWarning",
     "NameNotFoundError",
+    "OutputError",
     "PcaimitError",
     "RetargetingError",
     "ShapeError",
@@ -338,3 +339,19 @@ class MarkerMapFormatError(_FileFieldError):
 
 class TargetOutsideWorkspaceError(PcaimitError, ValueError):
     """A target lies outside every region of the workspace."""
+
+
+class OutputError(PcaimitError, OSError):
+    """An output file or folder cannot be written (a folder in the way, no permission).
+
+    Message: ``"{path}: {problem}"``.
+
+    Attributes:
+        path: the file or folder.
+        problem: what is wrong, in words.
+    """
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = Path(path)
+        self.problem = problem
+        self._evidence(f"{path}: {problem}", path, problem)

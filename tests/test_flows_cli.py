@@ -96,6 +96,22 @@ def test_bad_arguments_exit_2_with_one_line(workdir, capsys, argv, words):
     nothing_written(workdir)
 
 
+def test_an_output_folder_that_cannot_be_made_is_refused_before_anything_runs(workdir, capsys):
+    (workdir / "runs").write_text("a file where the outputs should go")
+    line = one_error_line(capsys, ["run", "--out", "runs", "--no-track"])
+    assert "runs is a file, not a folder" in line, line
+    assert not (workdir / "mlflow.db").exists()
+
+
+def test_generate_csv_into_a_folder_is_one_line(workdir, capsys, database):
+    (workdir / "m.csv").mkdir()
+    line = one_error_line(
+        capsys,
+        ["generate", "--db", str(database), "--target", "0.3", "-0.1", "-0.25", "--csv", "m.csv"],
+    )
+    assert "m.csv: is a folder; expected a file name" in line, line
+
+
 def test_empty_demo_folder(workdir, capsys):
     (workdir / "empty").mkdir()
     line = one_error_line(capsys, ["run", "--demos", "empty"])

@@ -52,6 +52,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     Raises:
         UsageError, PcaimitError: a bad argument or bad input (one line, exit status 2).
     """
+    from pcaimit.atomic_write import check_writable_folder
     from pcaimit.case_study import read_demonstrations
     from pcaimit.evolution import EvolutionConfig
     from pcaimit.workspace import load_workspace
@@ -99,6 +100,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             record=not args.no_record,
         )
         read_demonstrations(cfg.demo_files(), cfg.marker_map)
+        check_writable_folder(cfg.outputs)
         configs.append(cfg)
     return configs
 
