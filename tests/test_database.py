@@ -97,7 +97,9 @@ def test_random_bytes_and_missing_file(tmp_path):
         MotionDatabase.load(tmp_path / "nothere.npz")
 
 
-def _rewrite(path, change_arrays=None, change_manifest=None):
+def _rewrite(path, change_arrays=None, change_manifest=None, sign=True):
+    """Rewrite a database with changed arrays or manifest; ``sign`` re-computes the
+    manifest's checksum (a deliberate forger), so that the checks behind it are reached."""
     with np.load(path, allow_pickle=False) as npz:
         arrays = {k: npz[k] for k in npz.files}
     manifest = json.loads(arrays["__manifest__"].tobytes().decode())
@@ -105,6 +107,8 @@ def _rewrite(path, change_arrays=None, change_manifest=None):
         change_arrays(arrays)
     if change_manifest:
         change_manifest(manifest)
+    if sign and isinstance(manifest, dict):
+        manifest = storage.sign_manifest(manifest)
     arrays["__manifest__"] = np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8)
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
@@ -125,15 +129,18 @@ def test_tampered_array_fails_its_checksum(saved):
 
 def test_newer_schema_is_refused(saved):
     _rewrite(saved, change_manifest=lambda m: m.update(schema_version=storage.SCHEMA_VERSION + 1))
+    v = storage.SCHEMA_VERSION
     with pytest.raises(
-        DatabaseFormatError, match=r"schema version 2 is newer than this pcaimit reads \(1\)"
+        DatabaseFormatError,
+        match=rf"schema version {v + 1} is newer than this pcaimit reads \({v}\)",
     ):
         MotionDatabase.load(saved)
 
 
 def test_missing_and_extra_arrays(saved):
     stored = storage.read_npz(saved)
-    assert "start" in stored.arrays and stored.manifest["schema_version"] == 1
+    assert "start" in stored.arrays
+    assert stored.manifest["schema_version"] == storage.SCHEMA_VERSION
     _rewrite(saved, change_arrays=lambda a: a.pop("start"))
     with pytest.raises(DatabaseFormatError, match=r"missing: \['start'\]") as info:
         MotionDatabase.load(saved)

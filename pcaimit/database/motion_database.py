@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
 from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
+from pcaimit.database.layout_checks import check_stored_layout
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
@@ -278,6 +279,7 @@ class MotionDatabase:
                     for b in w["furniture"]
                 ),
             )
+            check_stored_layout(path, manifest, arrays, workspace)
             dt = float(manifest["dt"])
             clusters = []
             for c in manifest["clusters"]:
