@@ -50,22 +50,56 @@ class RobotSpec:
             )
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any], base: Path = Path()) -> RobotSpec:
-        """From a JSON object (``urdf`` relative to ``base``)."""
+    def from_dict(cls, raw: Any, base: Path = Path(), source: str = "robot") -> RobotSpec:
+        """From a JSON object (``urdf`` relative to ``base``); ``source`` names it in errors.
+
+        Raises:
+            InvalidValueError: not an object, an unknown field, no ``urdf``, or a field of
+                the wrong type (the message names the source and the field).
+        """
+        if not isinstance(raw, dict):
+            raise InvalidValueError(f"{source}: expected a JSON object, got {type(raw).__name__}")
         known = set(cls.__dataclass_fields__)
         unknown = sorted(set(raw) - known)
         if unknown:
-            raise InvalidValueError(f"robot: unknown fields {unknown}; expected {sorted(known)}")
+            raise InvalidValueError(f"{source}: unknown fields {unknown}; expected {sorted(known)}")
         urdf = raw.get("urdf")
+        if not isinstance(urdf, str) or not urdf:
+            raise InvalidValueError(f"{source}: field 'urdf' must name the URDF file")
+        joints = raw.get("joints")
+        if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
+            raise InvalidValueError(f"{source}: field 'joints' must be a list of 7 joint names")
+        if len(joints) != 7:
+            raise InvalidValueError(
+                f"{source}: field 'joints': expected 7 arm joints, got {len(joints)}"
+            )
+        frames: dict[str, str | None] = {}
+        for name in ("shoulder", "elbow", "wrist", "thumb", "pinky"):
+            value = raw.get(name, name)
+            optional = name in ("thumb", "pinky")
+            if not (isinstance(value, str) and value) and not (optional and value is None):
+                raise InvalidValueError(
+                    f"{source}: field {name!r} must be a frame name"
+                    + (" or null" if optional else "")
+                    + f", got {value!r}"
+                )
+            frames[name] = value
         rest = raw.get("rest_posture")
+        if rest is not None and (
+            not isinstance(rest, list)
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in rest)
+        ):
+            raise InvalidValueError(
+                f"{source}: field 'rest_posture' must be a list of 7 angles in rad, got {rest!r}"
+            )
         return cls(
-            urdf=None if urdf is None else base / str(urdf),
-            joints=tuple(str(j) for j in raw.get("joints", ())),
-            shoulder=str(raw.get("shoulder", "shoulder")),
-            elbow=str(raw.get("elbow", "elbow")),
-            wrist=str(raw.get("wrist", "wrist")),
-            thumb=raw.get("thumb", "thumb"),
-            pinky=raw.get("pinky", "pinky"),
+            urdf=base / urdf,
+            joints=tuple(joints),
+            shoulder=str(frames["shoulder"]),
+            elbow=str(frames["elbow"]),
+            wrist=str(frames["wrist"]),
+            thumb=frames["thumb"],
+            pinky=frames["pinky"],
             rest_posture=None if rest is None else tuple(float(v) for v in rest),
         )
 

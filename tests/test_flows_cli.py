@@ -112,6 +112,34 @@ def test_generate_csv_into_a_folder_is_one_line(workdir, capsys, database):
     assert "m.csv: is a folder; expected a file name" in line, line
 
 
+@pytest.mark.parametrize(
+    ("robot", "words"),
+    [
+        ([1, 2], "expected a JSON object, got list"),
+        ({"joints": ["a"] * 7}, "field 'urdf' must name the URDF file"),
+        ({"urdf": "arm.urdf", "joints": "abc"}, "field 'joints' must be a list of 7 joint names"),
+        (
+            {"urdf": "arm.urdf", "joints": ["a"] * 7, "thumb": 5},
+            "field 'thumb' must be a frame name or null, got 5",
+        ),
+        (
+            {"urdf": "arm.urdf", "joints": ["a"] * 7, "rest_posture": "abc"},
+            "field 'rest_posture' must be a list",
+        ),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 6}, "expected 7 arm joints, got 6"),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 7, "hands": 2}, "unknown fields ['hands']"),
+    ],
+)
+def test_bad_robot_json_is_one_line_naming_the_field(workdir, capsys, robot, words):
+    import json
+
+    (workdir / "robot.json").write_text(json.dumps(robot))
+    line = one_error_line(capsys, ["run", "--robot", "robot.json", "--no-track"])
+    assert words in line and "robot.json" in line, line
+    (workdir / "robot.json").unlink()
+    nothing_written(workdir)
+
+
 def test_empty_demo_folder(workdir, capsys):
     (workdir / "empty").mkdir()
     line = one_error_line(capsys, ["run", "--demos", "empty"])

@@ -75,9 +75,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     robot = RobotSpec()
     if args.robot is not None:
         raw = _read_json(args.robot, "robot")
-        if not isinstance(raw, dict):
-            raise UsageError(f"{args.robot}: expected a JSON object")
-        robot = RobotSpec.from_dict(raw, base=args.robot.parent)
+        robot = RobotSpec.from_dict(raw, base=args.robot.parent, source=str(args.robot))
     robot.build()  # a misspelt joint or frame fails here, before any server starts
     marker_map = _marker_map(args.marker_map)
     if len(args.case) > 1 and args.demos is not None:
