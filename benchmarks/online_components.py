@@ -10,7 +10,7 @@ population and the generation-1 population into three databases each:
   velocities exact),
 
 and generates motions to the same 200 random reachable targets of the workspace
-(``pcaimit.case_study_report.random_targets``, seed 0). Reported per database: motions
+(``pcaimit.case_study.random_targets``, seed 0). Reported per database: motions
 within the joint limits all along (feasible), the largest wrist error at the end over
 feasible motions, the median torque cost (Eq. 3.4) over the targets feasible in all three
 variants, the median generation time. The ``q_E`` of a target follows the evolution's rule
@@ -26,8 +26,7 @@ import time
 
 import numpy as np
 
-from pcaimit.case_study import run_case
-from pcaimit.case_study_report import random_targets
+from pcaimit.case_study import random_targets, run_case
 from pcaimit.database import MotionDatabase, OnlineSettings
 from pcaimit.evolution import EvolutionConfig
 

@@ -24,6 +24,7 @@ from pcaimit.comparison.methods import (
     PcaimitMethod,
 )
 from pcaimit.comparison.metrics import (
+    EndpointErrors,
     endpoint_errors,
     ramp_shape_error,
     rmse,
@@ -39,6 +40,7 @@ __all__ = [
     "ComparisonResult",
     "DmpGmrMethod",
     "DmpMethod",
+    "EndpointErrors",
     "FarTarget",
     "GaussianMethod",
     "Generator",

@@ -16,13 +16,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
 from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E, snap_q_E
+from pcaimit.database.layout_checks import check_stored_layout
 from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
@@ -32,7 +33,20 @@ from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["Motion", "MotionDatabase"]
+__all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
+
+
+class ClusterLookup(NamedTuple):
+    """The cluster used for a target.
+
+    Attributes:
+        cluster: the cluster whose basis reconstructs the motion.
+        outside: True when it is not the target's own region (target outside the
+            workspace, or its region has no cluster) and the nearest one was chosen.
+    """
+
+    cluster: Cluster
+    outside: bool
 
 
 @dataclass(frozen=True)
@@ -133,7 +147,7 @@ class MotionDatabase:
         """Samples per motion."""
         return self.clusters[0].basis.n_steps
 
-    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[Cluster, bool]:
+    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> ClusterLookup:
         """The cluster used for a target, and whether it was chosen as the nearest one.
 
         A target inside the workspace in a region without a cluster uses the populated
@@ -145,7 +159,7 @@ class MotionDatabase:
             regions = np.array(sorted(self._by_region))
             d = np.linalg.norm(self._centres[regions] - np.asarray(xyz, float), axis=1)
             cluster, outside = self._by_region[int(regions[int(np.argmin(d))])], True
-        return cluster, outside
+        return ClusterLookup(cluster, outside)
 
     # ---------------------------------------------------------------- online generation
     def _motion(
@@ -155,8 +169,9 @@ class MotionDatabase:
             q = self.arm.ik(p, self.arm.rest_posture)
             ok = np.ones(p.shape[0], dtype=bool)
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-        except UnreachableTargetError:
-            ok = self.arm.reachable(p, self.arm.rest_posture)
+        except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
+            ok = np.ones(p.shape[0], dtype=bool)
+            ok[np.asarray(exc.frames, dtype=np.intp)] = False
             q = np.full((p.shape[0], 7), np.nan)
             good = np.flatnonzero(ok)
             if good.size:
@@ -297,7 +312,9 @@ class MotionDatabase:
             joints = list(manifest["robot"]["joints"])
             if joints != list(robot.joint_names):
                 raise DatabaseFormatError(
-                    f"{path}: written for joints {joints}, the arm has {list(robot.joint_names)}"
+                    path,
+                    "robot.joints",
+                    f"written for joints {joints}, the arm has {list(robot.joint_names)}",
                 )
             w = manifest["workspace"]
             workspace = Workspace(
@@ -310,6 +327,7 @@ class MotionDatabase:
                     for b in w["furniture"]
                 ),
             )
+            check_stored_layout(path, manifest, arrays, workspace)
             dt = float(manifest["dt"])
             clusters = []
             for c in manifest["clusters"]:
@@ -336,9 +354,10 @@ class MotionDatabase:
             )
         except DatabaseFormatError:
             raise
-        except (KeyError, TypeError, ValueError) as exc:  # InvalidValueError is a ValueError
+        except (KeyError, TypeError, ValueError) as exc:
+            field = str(exc.args[0]) if isinstance(exc, KeyError) else None
             raise DatabaseFormatError(
-                f"{path}: inconsistent manifest or arrays ({exc!r})"
+                path, field, f"inconsistent manifest or arrays ({exc!r})"
             ) from None
 
 

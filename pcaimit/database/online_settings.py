@@ -6,6 +6,7 @@ Recorded in the database manifest (``"online"``) and read back by ``MotionDataba
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from pcaimit.errors import DatabaseFormatError, InvalidValueError
@@ -51,7 +52,7 @@ class OnlineSettings:
         }
 
     @classmethod
-    def from_manifest(cls, record: Any, path: object) -> OnlineSettings:
+    def from_manifest(cls, record: Any, path: str | Path) -> OnlineSettings:
         """Read :meth:`as_dict` back; a file without the record gets the defaults."""
         if record is None:
             return cls()
@@ -62,4 +63,4 @@ class OnlineSettings:
                 lam=float(record["lam"]),
             )
         except (KeyError, TypeError, ValueError, InvalidValueError) as exc:
-            raise DatabaseFormatError(f"{path}: bad 'online' settings ({exc})") from None
+            raise DatabaseFormatError(path, "online", f"bad 'online' settings ({exc})") from None
