@@ -14,12 +14,15 @@ ridge penalty of Eq. 2.10 independent of the unit of time. ``T * x'(t0)`` equals
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from pcaimit.derivative import END_WEIGHTS, START_WEIGHTS
+from pcaimit.errors import InvalidValueError, ShapeError
 
-__all__ = ["boundary_functional", "boundary_values", "offset_column"]
+__all__ = ["boundary_functional", "boundary_rows", "boundary_values", "offset_column"]
 
 
 def boundary_functional(n_steps: int) -> NDArray[np.float64]:
@@ -62,3 +65,45 @@ def boundary_values(
         shape ``(..., n_dims, 4)``: ``[x0, xf, T*v0, T*vf]`` per dimension.
     """
     return np.stack([start, goal, duration * start_vel, duration * goal_vel], axis=-1)
+
+
+def boundary_rows(
+    start: ArrayLike,
+    goal: ArrayLike,
+    start_vel: ArrayLike | None,
+    goal_vel: ArrayLike | None,
+    zero: NDArray[np.float64],
+    names: tuple[str, str, str, str] = ("start", "goal", "start_vel", "goal_vel"),
+) -> NDArray[np.float64]:
+    """Validated ``b`` of Eq. 2.5 as rows ``[x0, xf, v0, vf]``, shape ``(4, n_dims)``.
+
+    Args:
+        start, goal: positions, shape ``(n_dims,)``.
+        start_vel, goal_vel: velocities in [unit / s], shape ``(n_dims,)``; None is at rest.
+        zero: ``np.zeros(n_dims)`` (passed in so that the hot path allocates nothing).
+        names: the argument names for the error messages.
+
+    Raises:
+        ShapeError: a row of the wrong shape (named); InvalidValueError: NaN or inf.
+    """
+    n_dims = zero.shape[0]
+    values = (
+        start,
+        goal,
+        zero if start_vel is None else start_vel,
+        zero if goal_vel is None else goal_vel,
+    )
+    try:
+        d = np.array(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        d = np.empty(0)
+    if d.shape != (4, n_dims):
+        for name, v in zip(names, values, strict=True):
+            shape = np.shape(v)
+            if shape != (n_dims,):
+                raise ShapeError(f"{name}: expected shape ({n_dims},), got {shape}")
+        raise ShapeError(f"{', '.join(names)}: expected numbers of shape ({n_dims},)")
+    if not math.isfinite(d.sum()) and not np.isfinite(d).all():
+        row = int(np.argwhere(~np.isfinite(d))[0, 0])
+        raise InvalidValueError(f"{names[row]}: contains NaN or inf: {d[row]}")
+    return d

@@ -12,7 +12,6 @@ product.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -26,6 +25,7 @@ from pcaimit.errors import (
     TimeOutOfRangeError,
     TooFewDemonstrationsError,
 )
+from pcaimit.reconstruction.boundary_conditions import boundary_rows
 from pcaimit.reconstruction.curve_fitting import Correction
 from pcaimit.reconstruction.gaussian_conditioning import PriorConditioner
 from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
@@ -286,37 +286,6 @@ class MotionBasis:
         return boundary_matrix(np.asarray(self.components), n_used)
 
     # ------------------------------------------------------------------ generation
-    def _boundary_rows(
-        self,
-        start: ArrayLike,
-        goal: ArrayLike,
-        start_vel: ArrayLike | None,
-        goal_vel: ArrayLike | None,
-        names: tuple[str, str, str, str] = ("start", "goal", "start_vel", "goal_vel"),
-    ) -> NDArray[np.float64]:
-        """Validated ``b`` of Eq. 2.5 as rows ``[x0, xf, v0, vf]``, shape ``(4, n_dims)``."""
-        zero = self._zero
-        values = (
-            start,
-            goal,
-            zero if start_vel is None else start_vel,
-            zero if goal_vel is None else goal_vel,
-        )
-        try:
-            d = np.array(values, dtype=np.float64)
-        except (TypeError, ValueError):
-            d = np.empty(0)
-        if d.shape != (4, self.n_dims):
-            for name, v in zip(names, values, strict=True):
-                shape = np.shape(v)
-                if shape != (self.n_dims,):
-                    raise ShapeError(f"{name}: expected shape ({self.n_dims},), got {shape}")
-            raise ShapeError(f"{', '.join(names)}: expected numbers of shape ({self.n_dims},)")
-        if not math.isfinite(d.sum()) and not np.isfinite(d).all():
-            row = int(np.argwhere(~np.isfinite(d))[0, 0])
-            raise InvalidValueError(f"{names[row]}: contains NaN or inf: {d[row]}")
-        return d
-
     def condition(
         self,
         start: ArrayLike | None = None,
@@ -390,7 +359,7 @@ class MotionBasis:
             shape ``(n_steps, n_dims)``.
         """
         lam_v, corr = self._ridge_settings(lam, correction, "linear")
-        d = self._boundary_rows(start, goal, start_vel, goal_vel)
+        d = boundary_rows(start, goal, start_vel, goal_vel, self._zero)
         if self._conditioner is not None:
             return self._conditioner.mean_from_rows(d)
         op = self.operator(lam=lam_v, correction=corr, n_components=n_components)
@@ -504,11 +473,12 @@ class MotionBasis:
                 f"0..{self.duration:g} s)"
             )
         # NaN or inf around t_c shows in y(t_c) or in the velocity (from y[c - 1], y[c + 1])
-        d = self._boundary_rows(
+        d = boundary_rows(
             traj[c],
             new_goal,
             velocity_at(traj, c, self.dt),
             new_goal_vel,
+            self._zero,
             names=("y(t_c)", "new_goal", "y'(t_c)", "new_goal_vel"),
         )
         out = traj.copy()
