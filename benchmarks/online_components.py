@@ -14,7 +14,8 @@ and generates motions to the same 200 random reachable targets of the workspace
 within the joint limits all along (feasible), the largest wrist error at the end over
 feasible motions, the median torque cost (Eq. 3.4) over the targets feasible in all three
 variants, the median generation time. The ``q_E`` of a target follows the evolution's rule
-(1/d-weighted mean, snapped to a reachable value) in all variants.
+(1/d-weighted mean, snapped to a reachable value) in all variants; one more row shows 3
+components with the rule used online before (1/d^2 weights, not snapped).
 
     PYTHONPATH=. python benchmarks/online_components.py [--max-generations 12] [--n 200]
 """
@@ -25,9 +26,10 @@ import argparse
 import time
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pcaimit.case_study import random_targets, run_case
-from pcaimit.database import MotionDatabase, OnlineSettings
+from pcaimit.database import Cluster, MotionDatabase, OnlineSettings
 from pcaimit.evolution import EvolutionConfig
 
 VARIANTS = {
@@ -35,6 +37,18 @@ VARIANTS = {
     "ridge, 5 components": OnlineSettings(n_components=5),
     "gaussian prior": OnlineSettings(prior="gaussian"),
 }
+
+
+class OldRuleDatabase(MotionDatabase):
+    """The online ``q_E`` rule before issue 10: 1/d^2 weights, not snapped (for comparison)."""
+
+    def _q_E(self, cluster: Cluster, xyz: NDArray[np.float64]) -> float:
+        d = np.linalg.norm(cluster.targets[:, :3] - xyz, axis=1)
+        if np.any(d < 1e-9):
+            return float(cluster.targets[int(np.argmin(d)), 3])
+        w = 1.0 / d**2
+        q = cluster.targets[:, 3]
+        return float(np.arctan2(w @ np.sin(q), w @ np.cos(q)))
 
 
 def main() -> None:
@@ -98,6 +112,23 @@ def main() -> None:
                 f"{torque:14.2f} {1e3 * times[name]:12.2f}"
             )
         print(f"{'':14s} (torque over the {int(all_ok.sum())} targets feasible in all three)")
+        old = OldRuleDatabase.from_primitives(
+            P,
+            result.workspace,
+            start=db.start,
+            dt=db.dt,
+            arm=db.arm,
+            online=VARIANTS["ridge, 3 components"],
+        )
+        ms = [old.generate(x) for x in targets]
+        ok = [m.feasible for m in ms]
+        torque = float(np.median([m.torque_cost for m in ms if m.feasible]))
+        new = [m.torque_cost for m in motions["ridge, 3 components"] if m.feasible]
+        print(
+            f"{pop_name:14s} {'3 comp., old q_E rule':22s} {sum(ok):5d}/{len(ms):<3d} "
+            f"(1/d^2, not snapped; median torque over its own feasible {torque:.2f}, "
+            f"new rule {float(np.median(new)):.2f})"
+        )
 
 
 if __name__ == "__main__":
