@@ -59,11 +59,9 @@ class PriorConditioner:
     def __init__(self, prior: GaussianPrior, dt: float) -> None:
         self.prior = prior
         self.dt = float(dt)
+        self.K = prior.kernel()
         self.F = prior.kernel_factor()
-        self.W = np.ascontiguousarray(
-            np.concatenate([prior.factor, np.kron(self.F, np.eye(prior.n_dims))], axis=1)
-        )
-        for arr in (self.F, self.W):
+        for arr in (self.K, self.F):
             arr.setflags(write=False)
         self._gains: dict[ConstraintPattern, ConditionedGains] = {}
         self._ends: dict[tuple[bool, bool, bool, bool], ConditionedGains] = {}
@@ -79,7 +77,7 @@ class PriorConditioner:
         """The cached :class:`ConditionedGains` of ``pattern`` (built on first use)."""
         g = self._gains.get(pattern)
         if g is None:
-            g = ConditionedGains.build(self.prior, self.W, self.F, pattern, self.dt)
+            g = ConditionedGains.build(self.prior, self.K, self.F, pattern, self.dt)
             self._gains[pattern] = g
         return g
 

@@ -216,16 +216,6 @@ class GaussianPrior:
         keep = w > _KERNEL_EIG_TOL * w[-1]
         return np.ascontiguousarray(V[:, keep] * np.sqrt(w[keep]))
 
-    def joint_factor(self) -> NDArray[np.float64]:
-        """``W = [U, F ⊗ I]`` with ``Sigma = W W^T``, shape ``(n_steps * n_dims, r)``.
-
-        ``r = n_factors + r_K * n_dims``. Conditioning, standard deviations and samples all
-        work on ``W``, never on the ``(n_steps n_dims)^2`` covariance.
-        """
-        F = self.kernel_factor()
-        smooth = np.kron(F, np.eye(self.n_dims))  # (n_steps * n_dims, r_K * n_dims)
-        return np.ascontiguousarray(np.concatenate([self.factor, smooth], axis=1))
-
     def covariance(self) -> NDArray[np.float64]:
         """The full ``Sigma``, shape ``(n_steps * n_dims, n_steps * n_dims)``."""
         return self.factor @ self.factor.T + np.kron(self.kernel(), np.eye(self.n_dims))

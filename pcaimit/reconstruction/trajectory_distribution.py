@@ -1,6 +1,6 @@
 r"""Conditioning the Gaussian trajectory prior on linear conditions: the posterior.
 
-With the prior ``y ~ N(mu, Sigma)``, ``Sigma = W W^T``
+With the prior ``y ~ N(mu, Sigma)``, ``Sigma = U U^T + v_bar K ⊗ I``
 (:class:`~pcaimit.reconstruction.gaussian_prior.GaussianPrior`) and conditions
 ``C y = c + e``, ``e ~ N(0, R)`` (``C``: positions and velocities at chosen times, rows of
 shape ``(n_cond, n_steps * n_dims)``), the posterior is Gaussian with
@@ -10,13 +10,15 @@ shape ``(n_cond, n_steps * n_dims)``), the posterior is Gaussian with
     G = \Sigma C^T (C \Sigma C^T + R)^{-1}, \qquad
     \mu_{post} = \mu + G (c - C \mu) = a + G c, \quad a = \mu - G C \mu,
 
-    \Sigma_{post} = (I - G C) \Sigma (I - G C)^T + G R G^T.
+    \Sigma_{post} = \Sigma - G C \Sigma.
 
 ``G``, ``a`` and ``C`` depend only on *which* conditions are imposed (the
 :class:`ConstraintPattern`: which of start, goal, their velocities, the via times, the
 tolerance), not on their values, so they are computed once per pattern
 (:class:`ConditionedGains`) and a conditioned mean is one ``(n_steps n_dims, n_cond)``
-mat-vec. Samples use Matheron's rule: with a prior sample ``y = mu + W z``,
+mat-vec. Only the columns ``Sigma C^T`` are ever formed (from ``U`` and ``K``), never the
+``(n_steps n_dims)^2`` covariance, except by :meth:`TrajectoryDistribution.cov`. Samples use
+Matheron's rule: with a prior sample ``y = mu + U z_1 + vec(F Z_2)`` (``F F^T = v_bar K``),
 ``y + G (c + e - C y)`` is an exact posterior sample.
 
 Times of via points are in [s] on ``[0, T]``; a position between two samples is the linear
@@ -152,10 +154,11 @@ class ConditionedGains:
         prior: the prior.
         C: shape ``(n_cond, n_steps * n_dims)``.
         noise: diagonal of ``R``, shape ``(n_cond,)``.
-        gain: ``G``, shape ``(n_steps * n_dims, n_cond)``.
+        gain: ``G``, shape ``(n_steps * n_dims, n_cond)`` (column-major).
         offset: ``a = mu - G C mu``, shape ``(n_steps * n_dims,)``.
-        W: prior factor ``[U, F ⊗ I]``, shape ``(n_steps * n_dims, r)``.
-        F: kernel factor, shape ``(n_steps, r_K)`` (for cheap prior samples).
+        cov_C: ``Sigma C^T``, shape ``(n_steps * n_dims, n_cond)``.
+        K: ``v_bar K``, shape ``(n_steps, n_steps)`` in [unit^2].
+        F: ``F`` with ``F F^T = v_bar K``, shape ``(n_steps, r_K)`` (prior samples).
     """
 
     pattern: ConstraintPattern
@@ -164,72 +167,77 @@ class ConditionedGains:
     noise: NDArray[np.float64] = field(repr=False)
     gain: NDArray[np.float64] = field(repr=False)
     offset: NDArray[np.float64] = field(repr=False)
-    W: NDArray[np.float64] = field(repr=False)
+    cov_C: NDArray[np.float64] = field(repr=False)
+    K: NDArray[np.float64] = field(repr=False)
     F: NDArray[np.float64] = field(repr=False)
 
     @classmethod
     def build(
         cls,
         prior: GaussianPrior,
-        W: NDArray[np.float64],
+        K: NDArray[np.float64],
         F: NDArray[np.float64],
         pattern: ConstraintPattern,
         dt: float,
     ) -> ConditionedGains:
         """Solve for ``G`` and ``a`` (module docstring) by a Cholesky factorisation.
 
+        Args:
+            prior: the prior.
+            K: ``v_bar K``, shape ``(n_steps, n_steps)``.
+            F: its factor, shape ``(n_steps, r_K)``.
+            pattern: the conditions.
+            dt: sampling period in [s].
+
         Raises:
             SingularBoundaryError: ``C Sigma C^T + R`` is singular: more exact conditions
                 than the prior can meet, or conditions that repeat each other.
         """
         C, noise = constraint_matrix(pattern, prior.n_steps, prior.n_dims, dt)
-        S = C @ W  # (n_cond, r)
-        gram = S @ S.T + np.diag(noise)
-        scale = float(np.max(np.diag(gram)))
+        U = prior.factor
+        n_cond = C.shape[0]
+        smooth = K @ C.T.reshape(prior.n_steps, prior.n_dims * n_cond)  # (K ⊗ I) C^T
+        cov_C = U @ (C @ U).T + smooth.reshape(-1, n_cond)
+        gram = C @ cov_C + np.diag(noise)
+        gram = 0.5 * (gram + gram.T)
+        scale = float(np.max(np.diag(gram))) if n_cond else 1.0
         try:
             chol = np.linalg.cholesky(gram)
         except np.linalg.LinAlgError:
             chol = None
-        if chol is None or float(np.min(np.diag(chol))) ** 2 < 1e-13 * scale:
+        if chol is None or (n_cond and float(np.min(np.diag(chol))) ** 2 < 1e-13 * scale):
             raise SingularBoundaryError(
-                f"conditions: {C.shape[0]} conditions ({pattern}) are degenerate for the "
-                f"gaussian prior of rank {W.shape[1]}: they repeat each other or ask more "
-                "than the prior can meet exactly; remove some or pass tol > 0"
+                f"conditions: {n_cond} conditions ({pattern}) are degenerate for the "
+                "gaussian prior: they repeat each other or ask more than the prior can meet "
+                "exactly; remove some or pass tol > 0"
             )
-        # G = W S^T gram^-1, via two triangular solves on the right
-        X = np.linalg.solve(chol, S)  # L^-1 S
-        Z = np.linalg.solve(chol.T, X)  # gram^-1 S
-        gain = np.asfortranarray(W @ Z.T)  # column-major: G @ c is the fastest mat-vec
+        Z = np.linalg.solve(chol.T, np.linalg.solve(chol, cov_C.T))  # gram^-1 C Sigma
+        gain = np.asfortranarray(Z.T)  # column-major: G @ c is the fastest mat-vec
         mu = prior.mean.reshape(-1)
         offset = mu - gain @ (C @ mu)
-        for arr in (C, noise, gain, offset):
+        for arr in (C, noise, gain, offset, cov_C):
             arr.setflags(write=False)
-        return cls(pattern, prior, C, noise, gain, offset, W, F)
-
-    @cached_property
-    def posterior_factor(self) -> NDArray[np.float64]:
-        """``(I - G C) W``, shape ``(n_steps * n_dims, r)``: ``Sigma_post`` without noise."""
-        out = self.W - self.gain @ (self.C @ self.W)
-        out.setflags(write=False)
-        return out
+        return cls(pattern, prior, C, noise, gain, offset, cov_C, K, F)
 
     @cached_property
     def std(self) -> NDArray[np.float64]:
-        """Posterior standard deviation, shape ``(n_steps, n_dims)`` in [unit]."""
-        var = np.sum(self.posterior_factor**2, axis=1)
-        if np.any(self.noise > 0):
-            var = var + (self.gain**2) @ self.noise
-        out = np.sqrt(np.maximum(var, 0.0)).reshape(self.prior.n_steps, self.prior.n_dims)
+        """Posterior standard deviation, shape ``(n_steps, n_dims)`` in [unit].
+
+        ``diag(Sigma_post) = diag(Sigma) - sum_j G_ij (Sigma C^T)_ij``.
+        """
+        prior = self.prior
+        prior_var = np.sum(prior.factor**2, axis=1) + np.repeat(np.diag(self.K), prior.n_dims)
+        var = prior_var - np.sum(self.gain * self.cov_C, axis=1)
+        out = np.sqrt(np.maximum(var, 0.0)).reshape(prior.n_steps, prior.n_dims)
         out.setflags(write=False)
         return out
 
     def covariance(self) -> NDArray[np.float64]:
         """``Sigma_post``, shape ``(n_steps n_dims, n_steps n_dims)``, index ``t n_dims + k``."""
-        F = self.posterior_factor
-        cov = F @ F.T
-        if np.any(self.noise > 0):
-            cov += (self.gain * self.noise) @ self.gain.T
-        return cov
+        prior = self.prior
+        cov = prior.factor @ prior.factor.T + np.kron(self.K, np.eye(prior.n_dims))
+        cov -= self.gain @ self.cov_C.T
+        return 0.5 * (cov + cov.T)
 
 
 @dataclass(frozen=True)
