@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from pcaimit.case_study import bundled_demo_folder, case_name, find_capture_files
+from pcaimit.database import OnlineSettings
 from pcaimit.errors import InvalidValueError
 from pcaimit.evolution import EvolutionConfig
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
@@ -130,6 +131,7 @@ class PipelineConfig:
         pattern: glob of the capture files in ``demos_dir``.
         evolution: settings of the evolution (Chapter 3).
         retargeting: settings of the retargeting (Section 3.1).
+        online: settings of the exported database's online generation (Chapter 4).
         marker_map: labels of the five arm points in the capture files.
         robot: the arm.
         out: outputs go to ``out/<case name>/`` (database, figures, report, recording).
@@ -148,6 +150,7 @@ class PipelineConfig:
     pattern: str = "*.c3d"
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     retargeting: RetargetConfig = field(default_factory=RetargetConfig)
+    online: OnlineSettings = field(default_factory=OnlineSettings)
     marker_map: MarkerMap = DEFAULT_MARKER_MAP
     robot: RobotSpec = field(default_factory=RobotSpec)
     out: Path = Path("runs")

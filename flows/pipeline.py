@@ -180,7 +180,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         seconds["evolution"] = t2 - t1
         # ---- export (Section 3.3)
         database = _value(
-            export_task.with_options(**opts).submit(setup, config.evolution, evolution, arm),
+            export_task.with_options(**opts).submit(
+                setup, config.evolution, evolution, arm, config.online
+            ),
             "export",
             states,
         )

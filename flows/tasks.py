@@ -30,7 +30,7 @@ from pcaimit.case_study import (
     read_demonstrations,
     set_up_case,
 )
-from pcaimit.database import MotionDatabase
+from pcaimit.database import MotionDatabase, OnlineSettings
 from pcaimit.evolution import EvolutionConfig, EvolutionResult, OffspringResult, OffspringTask
 from pcaimit.mocap import MarkerMap, MarkerSet
 from pcaimit.retargeting import RetargetedDemo
@@ -104,10 +104,14 @@ def offspring_task(
 
 @task(name="export", **CACHED)
 def export_task(
-    setup: CaseSetup, config: EvolutionConfig, evolution: EvolutionResult, arm: Arm
+    setup: CaseSetup,
+    config: EvolutionConfig,
+    evolution: EvolutionResult,
+    arm: Arm,
+    online: OnlineSettings,
 ) -> MotionDatabase:
     """The clustered database (Section 3.3)."""
-    return export_database(setup, config, evolution, arm)
+    return export_database(setup, config, evolution, arm, online=online)
 
 
 class PrefectMap:

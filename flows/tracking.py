@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import pandas as pd
 from mlflow.entities import Metric, Param, RunTag
 from mlflow.tracking import MlflowClient
 
@@ -219,31 +220,34 @@ def log_comparison(
     result: ComparisonResult, *, tracking_uri: str | None = None, quick: bool = False
 ) -> tuple[str, list[str]]:
     """Log the LASA comparison: a parent run with the tables and figures, one child run
-    per method with its metrics per shape (``<shape>.<column>``).
+    per method with its metrics per protocol and shape (``<protocol>.<shape>.<column>``)
+    and its means (``<protocol>.<column>``), all with the time they were logged.
 
     Returns:
         ``(parent run id, child run ids)``.
     """
+    import time
+
     uri = tracking_uri or default_tracking_uri()
     client = MlflowClient(tracking_uri=uri)
     exp = experiment_id(client, "pcaimit-lasa-comparison", uri)
-    shapes: Sequence[str] = [r.shape.name for r in result.runs]
+    shapes: Sequence[str] = list(dict.fromkeys(r.shape.name for r in result.runs))
+    summary = result.summary
+    protocols = list(dict.fromkeys(summary.index.get_level_values("protocol")))
     parent = client.create_run(
         exp,
-        run_name=f"comparison {' '.join(shapes)}{' quick' if quick else ''}",
+        run_name=f"comparison {len(shapes)} shapes{' quick' if quick else ''}",
         tags={"kind": "comparison"},
     )
     pid = parent.info.run_id
-    client.log_batch(
-        pid,
-        params=[
-            Param("shapes", ",".join(shapes)),
-            Param("quick", str(quick)),
-            Param("code_version", code_version()),
-        ],
-    )
+    common = [
+        Param("shapes", ",".join(shapes)),
+        Param("protocols", ",".join(protocols)),
+        Param("quick", str(quick)),
+    ]
+    client.log_batch(pid, params=[*common, Param("code_version", code_version())])
     children = []
-    summary = result.summary
+    ms = int(time.time() * 1000)
     for method in dict.fromkeys(summary.index.get_level_values("method")):
         run = client.create_run(
             exp,
@@ -251,25 +255,26 @@ def log_comparison(
             tags={"mlflow.parentRunId": pid, "kind": "method", "method": str(method)},
         )
         rid = run.info.run_id
-        rows = summary.xs(method, level="method")
         metrics = []
-        for shape, row in rows.iterrows():
+        rows = summary.xs(method, level="method")
+        for (protocol, shape), row in rows.iterrows():
             for col, value in row.items():
                 if value == value:  # not NaN
-                    metrics.append(Metric(f"{shape}.{col}", float(value), 0, 0))
+                    metrics.append(Metric(f"{protocol}.{shape}.{col}", float(value), ms, 0))
+        means = result.means.xs(method, level="method")
+        for protocol, row in means.iterrows():
+            for col, value in pd.to_numeric(row, errors="coerce").items():
+                if value == value:  # numeric and not NaN
+                    metrics.append(Metric(f"{protocol}.{col}", float(value), ms, 0))
         client.log_batch(
-            rid,
-            params=[
-                Param("method", str(method)),
-                Param("shapes", ",".join(shapes)),
-                Param("quick", str(quick)),
-            ],
-            metrics=metrics,
+            rid, params=[Param("method", str(method)), *common], metrics=metrics[:1000]
         )
+        for start in range(1000, len(metrics), 1000):  # MLflow takes 1000 per batch
+            client.log_batch(rid, metrics=metrics[start : start + 1000])
         client.set_terminated(rid, "FINISHED")
         children.append(rid)
     for path in sorted(result.files.values()):
         client.log_artifact(pid, str(path))
-    client.log_metric(pid, "seconds", result.seconds)
+    client.log_metric(pid, "seconds", result.seconds, timestamp=ms)
     client.set_terminated(pid, "FINISHED")
     return pid, children

@@ -290,12 +290,18 @@ def test_gaussian_database_round_trip(arm, tmp_path):
 
 
 def test_online_q_E_rule_is_the_evolutions(rng, arm):
-    from pcaimit.database import choose_q_E, snap_q_E
-    from pcaimit.evolution.generation import condition_set_q_E
+    from pcaimit.database import snap_q_E
+    from pcaimit.workspace.condition_sets import distance_weighted_q_E
 
     targets = np.column_stack([rng.uniform(0.2, 0.4, (6, 3)), rng.uniform(-1, 1, 6)])
     xyz = np.array([0.3, -0.15, -0.25])
-    assert choose_q_E(targets, xyz) == pytest.approx(condition_set_q_E(targets, xyz), abs=1e-12)
+    w = 1.0 / np.linalg.norm(targets[:, :3] - xyz, axis=1)  # 1/d, not 1/d^2
+    expected = np.arctan2(w @ np.sin(targets[:, 3]), w @ np.cos(targets[:, 3]))
+    assert distance_weighted_q_E(targets, xyz) == pytest.approx(float(expected), abs=1e-12)
+    w2 = w**2
+    assert distance_weighted_q_E(targets, xyz) != pytest.approx(
+        float(np.arctan2(w2 @ np.sin(targets[:, 3]), w2 @ np.cos(targets[:, 3]))), abs=1e-6
+    )
     # snapping: an unreachable q_E moves to the nearest reachable grid value
     q_bad = next(q for q in np.linspace(-np.pi, np.pi, 73) if not arm.reachable(np.append(xyz, q)))
     q = snap_q_E(arm, xyz, float(q_bad))

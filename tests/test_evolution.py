@@ -20,10 +20,10 @@ from pcaimit.evolution import (
     make_offspring,
     offspring_tasks,
 )
-from pcaimit.evolution.generation import condition_set_q_E
 from pcaimit.evolution.offspring import offspring_problem
 from pcaimit.robot import Arm
 from pcaimit.workspace import Workspace, find_condition_sets
+from pcaimit.workspace.condition_sets import distance_weighted_q_E as condition_set_q_E
 
 DT = 0.04
 N_STEPS = 101

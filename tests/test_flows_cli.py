@@ -246,8 +246,12 @@ def test_compare_logs_one_mlflow_run_per_method(workdir, capsys):
     assert "DMP" in names and "ProMP" in names and "GMR" in names
     for r in methods:
         assert r.data.tags["mlflow.parentRunId"] == parents[0].info.run_id
-        assert "Sshape.loo_rmse_mm" in r.data.metrics
-    assert (workdir / "cmp" / "summary.csv").is_file()
+        keys = set(r.data.metrics)
+        assert {"positions.Sshape.loo_rmse_mm", "velocities.Sshape.loo_rmse_mm"} & keys, keys
+        assert {"positions.mean_loo_rmse_mm", "velocities.mean_loo_rmse_mm"} & keys, keys
+    promp = next(r for r in methods if r.data.tags["method"] == "ProMP").data.metrics
+    assert "positions.Sshape.loo_rmse_mm" in promp and "velocities.Sshape.loo_rmse_mm" in promp
+    assert (workdir / "cmp" / "means.csv").is_file()
 
 
 @pytest.mark.parametrize(

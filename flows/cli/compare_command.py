@@ -15,8 +15,8 @@ def compare_command(args: argparse.Namespace) -> int:
     from pcaimit.comparison.threads import limit_blas_threads
 
     limit_blas_threads(1)
-    result = run_comparison(args.out, args.shapes, quick=args.quick)
-    print(format_summary(result.summary))
+    result = run_comparison(args.out, args.shapes, protocols=args.protocols, quick=args.quick)
+    print(format_summary(result.means))
     print(f"wrote {len(result.files)} files to {args.out} in {result.seconds:.1f} s")
     if not args.no_track:
         from ..tracking import default_tracking_uri, log_comparison

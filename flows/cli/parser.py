@@ -49,6 +49,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-iterations", type=int, help="optimiser iterations per offspring")
     run.add_argument("--lam", type=float, help="ridge parameter of Eq. 2.10")
     run.add_argument("--radius", type=float, help="parent radius [m]")
+    run.add_argument(
+        "--online-prior",
+        choices=["ridge", "gaussian"],
+        default="ridge",
+        help="online generation of the exported database: Eq. 2.10-2.12 or the gaussian prior",
+    )
+    run.add_argument(
+        "--online-components",
+        type=int,
+        default=3,
+        help="principal components per dimension used online (ridge; the thesis uses 3)",
+    )
     run.add_argument("--seed", type=int, default=0, help="seed of the recorded motions' targets")
     run.add_argument("--n-check", type=int, default=200, help="targets of the online check")
     run.add_argument("--out", type=Path, default=Path("runs"))
@@ -68,7 +80,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser("compare", help="LASA comparison with DMP, ProMP, GMR (MLflow runs)")
     cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"))
-    cmp_.add_argument("--shapes", nargs="+", default=["Sshape", "WShape"])
+    cmp_.add_argument("--shapes", nargs="+", default=None, help="LASA shapes (default: all 30)")
+    cmp_.add_argument(
+        "--protocols",
+        nargs="+",
+        choices=["positions", "velocities"],
+        default=["positions", "velocities"],
+        help="start/goal positions only, and positions plus the demonstration's end velocities",
+    )
     cmp_.add_argument("--quick", action="store_true", help="small, fast configuration")
     cmp_.add_argument("--no-track", action="store_true", help="no MLflow runs")
     return p

@@ -54,6 +54,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     """
     from pcaimit.atomic_write import check_writable_folder
     from pcaimit.case_study import read_demonstrations
+    from pcaimit.database import OnlineSettings
     from pcaimit.evolution import EvolutionConfig
     from pcaimit.workspace import load_workspace
 
@@ -72,6 +73,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
         if v is not None
     }
     evolution = replace(EvolutionConfig(), **changes)
+    online = OnlineSettings(n_components=args.online_components, prior=args.online_prior)
     robot = RobotSpec()
     if args.robot is not None:
         raw = _read_json(args.robot, "robot")
@@ -88,6 +90,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             demos_dir=args.demos,
             pattern=args.pattern,
             evolution=evolution,
+            online=online,
             robot=robot,
             marker_map=marker_map,
             out=args.out,

@@ -68,6 +68,7 @@ def online_check(result: CaseStudyResult, n: int = 200, seed: int = 0) -> Online
         start=db.start,
         dt=db.dt,
         arm=db.arm,
+        online=db.online,
     )
     targets = random_targets(result, n, np.random.default_rng(seed))
     feas_f = feas_1 = 0

@@ -25,7 +25,7 @@ from pcaimit.case_study.demonstrations import (
     retarget_demonstrations,
 )
 from pcaimit.case_study.result import CaseSetup, CaseStudyResult
-from pcaimit.database import MotionDatabase
+from pcaimit.database import MotionDatabase, OnlineSettings
 from pcaimit.evolution import (
     EvolutionConfig,
     EvolutionResult,
@@ -106,9 +106,15 @@ def database_metadata(
 
 
 def export_database(
-    setup: CaseSetup, config: EvolutionConfig, evolution: EvolutionResult, arm: Arm
+    setup: CaseSetup,
+    config: EvolutionConfig,
+    evolution: EvolutionResult,
+    arm: Arm,
+    *,
+    online: OnlineSettings | None = None,
 ) -> MotionDatabase:
-    """The clustered database of the final population (Section 3.3)."""
+    """The clustered database of the final population (Section 3.3), with the settings of
+    its online generation (default ``OnlineSettings()``: ridge, 3 components)."""
     P = np.stack([p.p for p in evolution.population.primitives])
     return MotionDatabase.from_primitives(
         P,
@@ -117,6 +123,7 @@ def export_database(
         dt=setup.dt,
         arm=arm,
         metadata=database_metadata(setup, config, evolution),
+        online=online,
     )
 
 
@@ -129,6 +136,7 @@ def run_case(
     pattern: str = "*.c3d",
     marker_map: MarkerMap = DEFAULT_MARKER_MAP,
     retargeting: RetargetConfig | None = None,
+    online: OnlineSettings | None = None,
     map_fn: Mapper | None = None,
     on_generation: GenerationCallback | None = None,
 ) -> CaseStudyResult:
@@ -143,6 +151,7 @@ def run_case(
         pattern: glob of the capture files.
         marker_map: labels of the five arm points in the files.
         retargeting: retargeting settings; default ``RetargetConfig()``.
+        online: settings of the exported database's online generation.
         map_fn: ``map``-like callable for the retargeting and the offspring of a
             generation (``ProcessPoolExecutor.map``).
         on_generation: called after every generation.
@@ -161,7 +170,7 @@ def run_case(
     t1 = time.perf_counter()
     evolution = evolve_case(setup, config, arm, map_fn=map_fn, on_generation=on_generation)
     t2 = time.perf_counter()
-    database = export_database(setup, config, evolution, arm)
+    database = export_database(setup, config, evolution, arm, online=online)
     t3 = time.perf_counter()
     return CaseStudyResult(
         case=name,

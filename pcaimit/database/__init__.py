@@ -1,6 +1,6 @@
 """The clustered movement-primitive database (Section 3.3) and online generation (Chapter 4)."""
 
-from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E, snap_q_E
+from pcaimit.database.clusters import Cluster, build_clusters, snap_q_E
 from pcaimit.database.motion_csv import motion_csv_text, write_motion_csv
 from pcaimit.database.motion_database import ClusterLookup, Motion, MotionDatabase
 from pcaimit.database.online_settings import OnlineSettings
@@ -15,7 +15,6 @@ __all__ = [
     "OnlineSettings",
     "StoredArrays",
     "build_clusters",
-    "choose_q_E",
     "motion_csv_text",
     "snap_q_E",
     "write_motion_csv",

@@ -8,11 +8,10 @@ of the cluster's primitives. Regions with fewer than ``min_members`` primitives 
 cluster. With ``prior="gaussian"`` each cluster also carries the gaussian trajectory prior
 of its primitives (:mod:`pcaimit.reconstruction.gaussian_prior`).
 
-The elbow elevation angle of a new target (:func:`choose_q_E`) follows the rule the
-evolution uses for a condition set (``pcaimit.evolution.generation.condition_set_q_E``):
-the ``1/d``-weighted circular mean of the final ``q_E`` of the cluster's primitives, then,
-if the arm cannot reach the target with it, the nearest feasible value on the 5-degree
-grid of the condition sets (:func:`snap_q_E`).
+The elbow elevation angle of a new target is the evolution's rule for a condition set
+(:func:`pcaimit.workspace.condition_sets.distance_weighted_q_E` of the final ``q_E`` of the
+cluster's primitives), then, if the arm cannot reach the target with it, the nearest
+feasible value on the 5-degree grid of the condition sets (:func:`snap_q_E`).
 """
 
 from __future__ import annotations
@@ -25,10 +24,10 @@ from numpy.typing import NDArray
 from pcaimit.reconstruction import MotionBasis
 from pcaimit.reconstruction.motion_basis import Prior
 from pcaimit.robot.arm import Arm
-from pcaimit.workspace.condition_sets import Q_E_GRID
+from pcaimit.workspace.condition_sets import Q_E_GRID, nearest_on_circle
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["Cluster", "build_clusters", "choose_q_E", "snap_q_E"]
+__all__ = ["Cluster", "build_clusters", "snap_q_E"]
 
 
 @dataclass(frozen=True)
@@ -47,24 +46,6 @@ class Cluster:
     targets: NDArray[np.float64]
 
 
-def choose_q_E(targets: NDArray[np.float64], xyz: NDArray[np.float64]) -> float:
-    """Elbow elevation angle for a new target: the ``1/d``-weighted circular mean of the
-    cluster's final ``q_E``, the evolution's rule for condition sets.
-
-    Args:
-        targets: shape ``(n, 4)``.
-        xyz: the new target, shape ``(3,)`` in [m].
-
-    Returns:
-        ``q_E`` in [rad]; a primitive ending at the target itself decides alone.
-    """
-    d = np.linalg.norm(targets[:, :3] - xyz, axis=1)
-    if np.any(d < 1e-9):
-        return float(targets[int(np.argmin(d)), 3])
-    w = 1.0 / d
-    return float(np.arctan2(w @ np.sin(targets[:, 3]), w @ np.cos(targets[:, 3])))
-
-
 def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
     """``q_E`` if the arm reaches ``[xyz, q_E]``, else the nearest (on the circle) value of
     the condition sets' grid that it reaches; ``q_E`` unchanged if none does (the motion
@@ -79,11 +60,8 @@ def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
         return q_E
     grid = np.asarray(Q_E_GRID)
     p = np.column_stack([np.broadcast_to(xyz, (grid.size, 3)), grid])
-    ok = arm.reachable(p, continuous=False)
-    if not ok.any():
-        return q_E
-    diff = np.abs(np.angle(np.exp(1j * (grid[ok] - q_E))))
-    return float(grid[ok][int(np.argmin(diff))])
+    snapped = nearest_on_circle(grid, np.asarray(arm.reachable(p, continuous=False)), q_E)
+    return q_E if snapped is None else snapped
 
 
 def build_clusters(

@@ -1,8 +1,8 @@
 """The clustered motion database and online generation (Chapters 3.3 and 4).
 
 ``MotionDatabase.generate(target)`` finds the target's region, chooses ``q_E`` from the
-cluster (the evolution's rule, snapped to a reachable value: :func:`choose_q_E`,
-:func:`snap_q_E`), reconstructs ``p(t)`` with the cluster's basis as
+cluster (the evolution's rule, snapped to a reachable value: ``distance_weighted_q_E``
+of :mod:`pcaimit.workspace.condition_sets`, :func:`snap_q_E`), reconstructs ``p(t)`` with the cluster's basis as
 :class:`~pcaimit.database.online_settings.OnlineSettings` say (ridge: Eq. 2.10-2.12 with
 the leading 3 components and linear curve fitting; or the gaussian prior conditioned on
 start, target and zero end velocities; start and target are met exactly either way) and
@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
-from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E, snap_q_E
+from pcaimit.database.clusters import Cluster, build_clusters, snap_q_E
 from pcaimit.database.layout_checks import check_stored_layout
 from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.database.storage import read_npz, write_npz
@@ -31,6 +31,7 @@ from pcaimit.reconstruction import MotionBasis
 from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
 from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
+from pcaimit.workspace.condition_sets import distance_weighted_q_E
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
@@ -196,7 +197,7 @@ class MotionDatabase:
             target_xyz: wrist target in the arm base frame, shape ``(3,)`` in [m].
             start: start position ``[x, y, z, q_E]``; default the common rest position.
             q_E: elbow elevation angle at the target in [rad]; default chosen from the
-                cluster (:func:`~pcaimit.database.clusters.choose_q_E`, snapped to a
+                cluster (:func:`~pcaimit.workspace.condition_sets.distance_weighted_q_E`, snapped to a
                 reachable value).
             nearest: outside the workspace, use the nearest region (flagged) instead of
                 raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
@@ -225,7 +226,7 @@ class MotionDatabase:
 
     def _q_E(self, cluster: Cluster, xyz: NDArray[np.float64]) -> float:
         """The evolution's ``q_E`` rule, snapped to a reachable value."""
-        return snap_q_E(self.arm, xyz, choose_q_E(cluster.targets, xyz))
+        return snap_q_E(self.arm, xyz, distance_weighted_q_E(cluster.targets, xyz))
 
     def replan(
         self,

@@ -23,7 +23,7 @@ from pcaimit.evolution.config import EvolutionConfig
 from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_offspring
 from pcaimit.evolution.population import Population, Primitive
 from pcaimit.robot.arm import Arm
-from pcaimit.workspace.condition_sets import ConditionSets
+from pcaimit.workspace.condition_sets import ConditionSets, distance_weighted_q_E
 
 __all__ = [
     "CostRise",
@@ -33,7 +33,6 @@ __all__ = [
     "GenerationReport",
     "MapFunction",
     "OffspringPlan",
-    "condition_set_q_E",
     "evolve",
     "evolve_generation",
     "offspring_average_rose",
@@ -123,24 +122,6 @@ class EvolutionResult:
     history: tuple[Population, ...] = field(default=(), repr=False)
 
 
-def condition_set_q_E(parent_targets: NDArray[np.float64], xyz: NDArray[np.float64]) -> float:
-    """Distance-weighted circular mean of the parents' final ``q_E`` (METHOD.md default).
-
-    Args:
-        parent_targets: final augmented positions of the parents, shape ``(n, 4)``.
-        xyz: the condition set's position, shape ``(3,)`` in [m].
-
-    Returns:
-        ``q_E`` in [rad]; a parent at the condition set itself decides alone.
-    """
-    d = np.linalg.norm(parent_targets[:, :3] - xyz, axis=1)
-    if np.any(d < 1e-9):
-        return float(parent_targets[int(np.argmin(d)), 3])
-    w = 1.0 / d
-    angles = parent_targets[:, 3]
-    return float(np.arctan2(w @ np.sin(angles), w @ np.cos(angles)))
-
-
 def offspring_tasks(
     population: Population,
     condition_sets: ConditionSets,
@@ -166,7 +147,7 @@ def offspring_tasks(
         if int(near.sum()) < config.min_parents:
             waiting += 1
             continue
-        q_E = condition_set_q_E(targets[near], xyz)
+        q_E = distance_weighted_q_E(targets[near], xyz)  # docs/method.md
         if not bool(arm.reachable(np.append(xyz, q_E))):
             snapped = condition_sets.nearest_feasible_q_E(int(i), q_E)
             if snapped is None:  # pragma: no cover - reachable sets have a feasible q_E

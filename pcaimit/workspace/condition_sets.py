@@ -19,11 +19,48 @@ from numpy.typing import ArrayLike, NDArray
 
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["ConditionSets", "ReachabilityModel", "find_condition_sets"]
+__all__ = [
+    "Q_E_GRID",
+    "ConditionSets",
+    "ReachabilityModel",
+    "distance_weighted_q_E",
+    "find_condition_sets",
+    "nearest_on_circle",
+]
 
 #: Elbow elevation angles tried per position, [rad]; 5 degree steps over the full turn.
 Q_E_GRID: NDArray[np.float64] = np.deg2rad(np.arange(-180.0, 180.0, 5.0))
 Q_E_GRID.setflags(write=False)
+
+
+def distance_weighted_q_E(targets: NDArray[np.float64], xyz: NDArray[np.float64]) -> float:
+    """Elbow elevation angle of a target from the primitives around it: the
+    distance-weighted (``1/d``) circular mean of their final ``q_E`` (docs/method.md). The
+    evolution uses it for a condition set from its parents, online generation for a new
+    target from its cluster.
+
+    Args:
+        targets: final augmented positions of the primitives, shape ``(n, 4)``.
+        xyz: the target's position, shape ``(3,)`` in [m].
+
+    Returns:
+        ``q_E`` in [rad]; a primitive ending at the target itself decides alone.
+    """
+    d = np.linalg.norm(targets[:, :3] - xyz, axis=1)
+    if np.any(d < 1e-9):
+        return float(targets[int(np.argmin(d)), 3])
+    w = 1.0 / d
+    angles = targets[:, 3]
+    return float(np.arctan2(w @ np.sin(angles), w @ np.cos(angles)))
+
+
+def nearest_on_circle(grid: NDArray[np.float64], ok: NDArray[np.bool_], q_E: float) -> float | None:
+    """The value of ``grid[ok]`` closest to ``q_E`` on the circle, ``None`` if ``ok`` is empty."""
+    if not ok.any():
+        return None
+    diff = np.abs(np.angle(np.exp(1j * (grid - q_E))))
+    diff[~ok] = np.inf
+    return float(grid[int(np.argmin(diff))])
 
 
 class ReachabilityModel(Protocol):
@@ -68,12 +105,7 @@ class ConditionSets:
 
     def nearest_feasible_q_E(self, index: int, q_E: float) -> float | None:
         """The grid ``q_E`` closest (on the circle) to ``q_E`` that reaches point ``index``."""
-        ok = self.feasible[index]
-        if not ok.any():
-            return None
-        diff = np.angle(np.exp(1j * (self.q_E_grid - q_E)))
-        diff[~ok] = np.inf
-        return float(self.q_E_grid[int(np.argmin(np.abs(diff)))])
+        return nearest_on_circle(self.q_E_grid, self.feasible[index], q_E)
 
 
 def find_condition_sets(
