@@ -2,7 +2,8 @@
 
 ``MotionDatabase.generate(target)`` finds the target's region, chooses ``q_E`` from the
 cluster (the evolution's rule, snapped to a reachable value: ``distance_weighted_q_E``
-of :mod:`pcaimit.workspace.condition_sets`, :func:`snap_q_E`), reconstructs ``p(t)`` with the cluster's basis as
+of :mod:`pcaimit.workspace.condition_sets`, :func:`snap_q_E`), reconstructs ``p(t)`` with
+the cluster's basis as
 :class:`~pcaimit.database.online_settings.OnlineSettings` say (ridge: Eq. 2.10-2.12 with
 the leading 3 components and linear curve fitting; or the gaussian prior conditioned on
 start, target and zero end velocities; start and target are met exactly either way) and
@@ -197,7 +198,7 @@ class MotionDatabase:
             target_xyz: wrist target in the arm base frame, shape ``(3,)`` in [m].
             start: start position ``[x, y, z, q_E]``; default the common rest position.
             q_E: elbow elevation angle at the target in [rad]; default chosen from the
-                cluster (:func:`~pcaimit.workspace.condition_sets.distance_weighted_q_E`, snapped to a
+                cluster (the evolution's rule, ``distance_weighted_q_E``, snapped to a
                 reachable value).
             nearest: outside the workspace, use the nearest region (flagged) instead of
                 raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
