@@ -31,6 +31,10 @@ class EvolutionConfig:
             offspring took ~70 evaluations for a 12 % cost reduction, with 4 it takes ~13
             for 9 % (measured on the shelf case's first generation).
         stop_when_worse: stop when the average torque cost rises (Section 3.2.5).
+        component_cutoff: the parents' principal components are projected onto the cosine
+            functions below this frequency in [Hz] before Eq. 3.2
+            (:mod:`pcaimit.evolution.component_smoothing`), ``None`` to use them as they
+            are. Beyond the thesis; see that module for the measurement.
     """
 
     radius: float = 0.10
@@ -43,6 +47,7 @@ class EvolutionConfig:
     max_iterations: int = 15
     max_line_search: int = 4
     stop_when_worse: bool = True
+    component_cutoff: float | None = None
 
     def __post_init__(self) -> None:
         if not self.radius > 0:
@@ -63,6 +68,11 @@ class EvolutionConfig:
             raise InvalidValueError(
                 "max_generations, max_iterations, max_line_search: expected >= 1, got "
                 f"{self.max_generations!r}, {self.max_iterations!r}, {self.max_line_search!r}"
+            )
+
+        if self.component_cutoff is not None and not self.component_cutoff > 0:
+            raise InvalidValueError(
+                f"component_cutoff: expected None or > 0 Hz, got {self.component_cutoff!r}"
             )
 
     def to_dict(self) -> dict[str, Any]:

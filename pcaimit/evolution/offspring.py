@@ -36,7 +36,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from pcaimit.errors import PcaimitError, UnreachableTargetError
+from pcaimit.errors import InvalidValueError, PcaimitError, UnreachableTargetError
+from pcaimit.evolution.component_smoothing import cosine_lowpass
 from pcaimit.evolution.config import EvolutionConfig
 from pcaimit.evolution.population import Primitive
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
@@ -162,8 +163,15 @@ class OffspringProblem:
         return tc.value, (df_dgamma * self.sigma).reshape(-1), p, q
 
 
-def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> OffspringProblem:
+def offspring_problem(
+    task: OffspringTask, config: EvolutionConfig, *, dt: float | None = None
+) -> OffspringProblem:
     """Set up Eq. 3.2-3.6 for a task (PCA of the parents, ridge start, bounds).
+
+    Args:
+        task: condition set, start and parents.
+        config: the evolution settings.
+        dt: sampling period in [s]; needed when ``config.component_cutoff`` is set.
 
     Raises:
         DegenerateDataError: the parents carry no variance in some dimension.
@@ -182,6 +190,15 @@ def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> Offspring
     CT = np.swapaxes(C, 1, 2)  # (n_dims, n_steps, m)
     B = CT - K @ (L @ CT)  # Hermite-corrected: L @ B = 0, boundary values unaffected
     p_base = mean + K @ (b.T - L @ mean)  # L @ p_base = b
+    if config.component_cutoff is not None:
+        # the start p(gamma0) stays as is; the optimiser moves only along the low-pass part
+        # of the components: p = p(gamma0) + B_s (gamma - gamma0), L @ B_s = 0
+        if dt is None:
+            raise InvalidValueError("dt: needed with EvolutionConfig.component_cutoff")
+        CS = cosine_lowpass(n_steps, dt, config.component_cutoff) @ CT
+        BS = CS - K @ (L @ CS)
+        p_base = p_base + np.einsum("kti,ki->tk", B - BS, gamma0)
+        B = BS
     sigma = np.array([config.sigma_position] * 3 + [config.sigma_angle], dtype=np.float64)
     sigma = np.where(fit.explained_variance_ratio > 0, sigma[:n_dims], 0.0)
     return OffspringProblem(gamma0=gamma0, sigma=sigma, B=B, p_base=p_base)
@@ -202,7 +219,7 @@ def make_offspring(
         :class:`OffspringResult`; deterministic for the same inputs.
     """
     try:
-        problem = offspring_problem(task, config)
+        problem = offspring_problem(task, config, dt=dt)
     except PcaimitError as exc:
         return _reject(task, f"parents degenerate: {exc}")
     free = problem.free
