@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import itertools
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import fields, replace
@@ -92,7 +93,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="EvolutionConfig name=value")
     parser.add_argument("--targets", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--online-lam", type=float, default=1e-2, help="lam of Eq. 2.10 online")
+    parser.add_argument("--online-lam", type=float, default=0.1, help="lam of Eq. 2.10 online")
     parser.add_argument(
         "--online-cutoff", type=float, default=None, help="low-pass of the stored components [Hz]"
     )
@@ -178,14 +179,13 @@ def main() -> None:
         )
     )
     curve = [p.average_cost for p in result.history]
-    falls = all(b < a for a, b in zip(curve[1:], curve[2:], strict=False))
+    falls = all(b < a for a, b in itertools.pairwise(curve))
     filled = sum(s is not None for s in result.population.slots)
     print()
     print(
         f"generations {len(result.reports)} ({result.stop_reason}); conditions reached "
         f"{filled}/{cs.n_reachable}; clusters {len(db.clusters)}; primitives "
-        f"{filled + len(prims)}; torque_avg per generation "
-        + ", ".join(f"{c:.1f}" for c in curve)
+        f"{filled + len(prims)}; torque_avg per generation " + ", ".join(f"{c:.1f}" for c in curve)
     )
     print(
         f"wall time: ingestion {t1 - t0:.1f} s, evolution {t2 - t1:.1f} s, "
@@ -194,10 +194,11 @@ def main() -> None:
     checks = {
         "SPARC >= demos - 0.15": on.sparc_median >= demo_s.sparc_median - 0.15,
         "log jerk <= demos + 1.0": on.log_jerk_median <= demo_s.log_jerk_median + 1.0,
-        "peak/mean <= 1.1 x demos": on.peak_mean_speed_median <= 1.1 * demo_s.peak_mean_speed_median,
+        "peak/mean <= 1.1 x demos": on.peak_mean_speed_median
+        <= 1.1 * demo_s.peak_mean_speed_median,
         "speed peaks <= demos + 1": on.speed_peaks_median <= demo_s.speed_peaks_median + 1,
         "online torque median <= 0.9 x demos' mean": on_torque_median <= 0.9 * demo_torque,
-        "torque_avg falls per generation (from gen 1)": falls,
+        "torque_avg falls every generation": falls,
     }
     print("done-when: " + "; ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items()))
 

@@ -20,6 +20,7 @@ from benchmarks.bench_human_likeness import parse_overrides
 from pcaimit.case_study import DEMOS_DIR, common_start, demonstration_primitives
 from pcaimit.evolution import EvolutionConfig, Population, evolve, make_offspring, offspring_tasks
 from pcaimit.evolution.offspring import offspring_problem
+from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import human_likeness
 from pcaimit.mocap.retargeting import retarget_folder
 from pcaimit.robot import Arm
@@ -46,8 +47,16 @@ def main() -> None:
                 prims, cs, before, arm, start=common_start(demos), dt=dt, map_fn=pool.map
             ).population
     tasks = offspring_tasks(pop, cs, config, arm, common_start(demos))[0]
-    problems = [offspring_problem(t, config, dt=dt) for t in tasks]
-    starts = np.stack([pr.trajectory(np.zeros(pr.sigma.size)) for pr in problems])
+    if config.method == "thesis":
+        problems = [thesis_problem(t, config).problem for t in tasks]
+    else:
+        problems = [offspring_problem(t, config, dt=dt) for t in tasks]
+    starts = np.stack(
+        [
+            pr.trajectory(np.zeros(pr.sigma.size) if pr.z_start is None else pr.z_start)
+            for pr in problems
+        ]
+    )
     with ProcessPoolExecutor(2) as pool:
         res = list(pool.map(partial(make_offspring, config=config, arm=arm, dt=dt), tasks))
     ok = [r for r in res if r.primitive is not None]
@@ -61,7 +70,7 @@ def main() -> None:
         f"| {' '.join(args.set) or 'default'}, generation {args.generation} | {s0.sparc_median:.2f} / {s0.speed_peaks_median:.0f} / {s0.peak_mean_speed_median:.2f}"
         f" | {s1.sparc_median:.2f} / {s1.speed_peaks_median:.0f} | {s1.log_jerk_median:.1f} | "
         f"{s1.peak_mean_speed_median:.2f} | {f0:.1f} -> {f1:.1f} | {len(ok)}/{len(res)} | "
-        f"{evals:.0f} |"
+        f"{evals:.0f} | {sum(bool(r.fallback) for r in ok)} |"
     )
 
 

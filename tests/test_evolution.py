@@ -162,7 +162,7 @@ def test_offspring_gradient_matches_finite_differences(setup):
     arm, demos, cs, config, start = setup
     pop = Population(demos, (None,) * cs.n_reachable, 0)
     tasks, _ = offspring_tasks(pop, cs, config, arm, start)
-    problem = offspring_problem(tasks[0], config)
+    problem = offspring_problem(tasks[0], config, dt=DT)
     z = np.random.default_rng(1).uniform(-0.3, 0.3, problem.free.size) * problem.free
     f, grad, _, _ = problem.cost_and_gradient(z, arm, DT)
     h = 1e-6
@@ -214,8 +214,17 @@ def test_condition_set_elbow_angle_is_the_distance_weighted_mean():
 def test_config_is_validated():
     with pytest.raises(InvalidValueError, match="radius: expected > 0 m"):
         EvolutionConfig(radius=0)
-    with pytest.raises(InvalidValueError, match="sigma_angle: expected 4 numbers >= 0"):
-        EvolutionConfig(sigma_angle=(0.1, 0.1))
+    with pytest.raises(InvalidValueError, match="sigma_angle: expected 2 numbers >= 0"):
+        EvolutionConfig(sigma_angle=(0.1, 0.1, 0.1))
+    with pytest.raises(InvalidValueError, match=r"sigma_angle: expected 5 numbers >= 0 \(method"):
+        EvolutionConfig(method="thesis", sigma_angle=(0.1, 0.1, 0.1, 0.1))
+    with pytest.raises(InvalidValueError, match="method: expected one of pcaimit, thesis"):
+        EvolutionConfig(method="matlab")  # type: ignore[arg-type]
+    with pytest.raises(InvalidValueError, match="component_cutoff: expected None or > 0 Hz"):
+        EvolutionConfig(component_cutoff=0.0)
+    assert EvolutionConfig(method="thesis").n_components == 4
+    assert EvolutionConfig(method="thesis").component_cutoff is None
+    assert EvolutionConfig(**EvolutionConfig().to_dict()) == EvolutionConfig()
 
 
 def _report(generation, coverage, costs, accepted=1):

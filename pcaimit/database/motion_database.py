@@ -26,7 +26,13 @@ from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["Motion", "MotionDatabase"]
+__all__ = ["ONLINE_LAM", "Motion", "MotionDatabase"]
+
+#: Default ridge parameter of online generation (Eq. 2.10). 0.1 rather than 1e-2: the
+#: cluster components carry the demonstrations' tremor and a weaker ridge amplifies it
+#: (table case, final database, 200 targets: 8 speed peaks at 1e-2, 5 at 0.1, against the
+#: demonstrations' 6; issue 15, benchmarks/bench_human_likeness.py --online-lam).
+ONLINE_LAM = 0.1
 
 
 @dataclass(frozen=True)
@@ -147,7 +153,7 @@ class MotionDatabase:
         target_xyz: ArrayLike,
         start: ArrayLike | None = None,
         q_E: float | None = None,
-        lam: float | str = 1e-2,
+        lam: float | str = ONLINE_LAM,
         *,
         nearest: bool = False,
         with_cost: bool = True,
@@ -182,7 +188,7 @@ class MotionDatabase:
         t_c: float,
         new_target_xyz: ArrayLike,
         q_E: float | None = None,
-        lam: float | str = 1e-2,
+        lam: float | str = ONLINE_LAM,
         *,
         nearest: bool = False,
         with_cost: bool = True,

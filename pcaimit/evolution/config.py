@@ -3,53 +3,99 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Literal
 
 from pcaimit.errors import InvalidValueError
 
-__all__ = ["EvolutionConfig"]
+__all__ = ["METHODS", "EvolutionConfig", "Method"]
+
+
+Method = Literal["pcaimit", "thesis"]
+METHODS: tuple[str, ...] = ("pcaimit", "thesis")
+
+#: Defaults that depend on the method: ``(pcaimit, thesis)``.
+_DEFAULTS: dict[str, tuple[Any, Any]] = {
+    "n_components": (2, 4),
+    "max_iterations": (15, 500),
+    "max_line_search": (4, 20),
+    "component_cutoff": (0.25, None),
+}
 
 
 @dataclass(frozen=True)
 class EvolutionConfig:
-    """Parameters of Sections 3.2-3.4 (defaults as METHOD.md settles them).
+    """Parameters of Sections 3.2-3.4 (defaults as METHOD.md and issue 15 settle them).
+
+    Fields left at ``None`` take the default of ``method`` on creation.
 
     Attributes:
+        method: ``"pcaimit"`` (default): the measured fix of issue 15 (2 components, the
+            optimiser moves only along their low-pass part, Hermite curve fitting, the
+            like-for-like termination test). ``"thesis"``: Eq. 3.2-3.6 as written (4
+            components and the offset, the boundary conditions solved exactly so that one
+            coefficient per dimension is free, the bounds of Eq. 3.6 on all 5
+            coefficients, the optimiser run to convergence, the literal rule of 3.2.5); see
+            :mod:`pcaimit.evolution.thesis_offspring`.
         radius: parents of a condition set are the primitives whose target lies within
             this distance of it, [m] (10 cm in the thesis).
         min_parents: a condition set with fewer parents waits for a later generation (3).
-        n_components: principal components of the parents in Eq. 3.2 (4).
+        n_components: principal components of the parents in Eq. 3.2 (pcaimit 2, thesis 4).
+            With unit-RMS components the ridge start (Eq. 2.10) weighs the 3rd and 4th
+            components, which with few parents are mostly the demonstrations' tremor, as
+            much as the dominant ones: with 4, the start of generation 3 of the table case
+            has 20 speed peaks, with 2 it has 5 (benchmarks/screen_offspring.py).
         lam: ridge parameter of the initial coefficients (Eq. 2.10), dimensionless.
-        sigma_position: half-widths of the bounds of Eq. 3.6 on the coefficients of
-            components 1..4 of the ``x, y, z`` rows, [m] (wide on the first two, narrow on
-            the rest, as the thesis advises).
-        sigma_angle: the same for the ``q_E`` row, [rad].
+        sigma_position: half-widths of the bounds of Eq. 3.6 on the coefficients of the
+            components of the ``x, y, z`` rows, [m], one per component (default 5 cm on
+            the first two, 1 cm on the rest, as the thesis advises); in the thesis method
+            one more entry for the offset ``gamma_5`` (default 1 cm).
+        sigma_angle: the same for the ``q_E`` row, [rad] (0.3, 0.3, then 0.05; offset 0.05).
         max_generations: generation cap of the termination rule.
-        max_iterations: optimiser iterations per offspring (L-BFGS-B).
-        max_line_search: line-search steps per iteration (L-BFGS-B ``maxls``). Trial points
-            outside the reach or joint limits are frequent; with scipy's default of 20 an
-            offspring took ~70 evaluations for a 12 % cost reduction, with 4 it takes ~13
-            for 9 % (measured on the shelf case's first generation).
+        max_iterations: optimiser iterations per offspring (L-BFGS-B; pcaimit 15, thesis
+            500, i.e. to convergence).
+        max_line_search: line-search steps per iteration (L-BFGS-B ``maxls``; pcaimit 4,
+            thesis 20). Trial points outside the reach or joint limits are frequent; with
+            scipy's default of 20 an offspring took ~70 evaluations for a 12 % cost
+            reduction, with 4 it takes ~13 for 9 % (shelf case, first generation).
         stop_when_worse: stop when the average torque cost rises (Section 3.2.5).
-        component_cutoff: the parents' principal components are projected onto the cosine
-            functions below this frequency in [Hz] before Eq. 3.2
-            (:mod:`pcaimit.evolution.component_smoothing`), ``None`` to use them as they
-            are. Beyond the thesis; see that module for the measurement.
+        component_cutoff: the optimiser moves the offspring only along the cosine low-pass
+            part of the components, below this frequency in [Hz]
+            (:mod:`pcaimit.evolution.component_smoothing`); ``None`` to use them as they
+            are (pcaimit 0.25 Hz, thesis ``None``).
     """
 
+    method: Method = "pcaimit"
     radius: float = 0.10
     min_parents: int = 3
-    n_components: int = 4
+    n_components: int = None  # type: ignore[assignment]
     lam: float = 1e-2
-    sigma_position: tuple[float, float, float, float] = (0.05, 0.05, 0.01, 0.01)
-    sigma_angle: tuple[float, float, float, float] = (0.3, 0.3, 0.05, 0.05)
+    sigma_position: tuple[float, ...] = None  # type: ignore[assignment]
+    sigma_angle: tuple[float, ...] = None  # type: ignore[assignment]
     max_generations: int = 12
-    max_iterations: int = 15
-    max_line_search: int = 4
+    max_iterations: int = None  # type: ignore[assignment]
+    max_line_search: int = None  # type: ignore[assignment]
     stop_when_worse: bool = True
-    component_cutoff: float | None = None
+    component_cutoff: float | None = "default"  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InvalidValueError(
+                f"method: expected one of {', '.join(METHODS)}, got {self.method!r}"
+            )
+        pick = METHODS.index(self.method)
+        for name, defaults in _DEFAULTS.items():
+            value = getattr(self, name)
+            if value is None if name != "component_cutoff" else value == "default":
+                object.__setattr__(self, name, defaults[pick])
+        n_sigma = self.n_components + (self.method == "thesis")
+        for name, wide, narrow in (("sigma_position", 0.05, 0.01), ("sigma_angle", 0.3, 0.05)):
+            if getattr(self, name) is None:
+                value = tuple(wide if i < 2 else narrow for i in range(self.n_components))
+                if self.method == "thesis":
+                    value += (narrow,)
+                object.__setattr__(self, name, value)
+            else:
+                object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
         if not self.radius > 0:
             raise InvalidValueError(f"radius: expected > 0 m, got {self.radius!r}")
         if self.min_parents < 2:
@@ -60,16 +106,16 @@ class EvolutionConfig:
             raise InvalidValueError(f"lam: expected > 0, got {self.lam!r}")
         for name in ("sigma_position", "sigma_angle"):
             value = getattr(self, name)
-            if len(value) != self.n_components or any(not s >= 0 for s in value):
+            if len(value) != n_sigma or any(not s >= 0 for s in value):
                 raise InvalidValueError(
-                    f"{name}: expected {self.n_components} numbers >= 0, got {value!r}"
+                    f"{name}: expected {n_sigma} numbers >= 0 (method {self.method!r}, "
+                    f"{self.n_components} components), got {value!r}"
                 )
         if self.max_generations < 1 or self.max_iterations < 1 or self.max_line_search < 1:
             raise InvalidValueError(
                 "max_generations, max_iterations, max_line_search: expected >= 1, got "
                 f"{self.max_generations!r}, {self.max_iterations!r}, {self.max_line_search!r}"
             )
-
         if self.component_cutoff is not None and not self.component_cutoff > 0:
             raise InvalidValueError(
                 f"component_cutoff: expected None or > 0 Hz, got {self.component_cutoff!r}"

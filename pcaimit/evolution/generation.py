@@ -67,6 +67,9 @@ class GenerationReport:
         torque_avg: average torque cost of the database after the generation, [N^2 m^2 s].
         coverage: fraction of the reachable condition sets holding a primitive.
         n_primitives: demonstrations plus filled slots.
+        n_fallback: feasible offspring for which Eq. 3.2 could not meet the boundary
+            conditions within Eq. 3.6 in some dimension (``method="thesis"``; see
+            :mod:`pcaimit.evolution.thesis_offspring`).
     """
 
     generation: int
@@ -78,6 +81,7 @@ class GenerationReport:
     torque_avg: float
     coverage: float
     n_primitives: int
+    n_fallback: int = 0
 
 
 class OffspringPlan(NamedTuple):
@@ -236,6 +240,7 @@ def select_survivors(
         torque_avg=new.average_cost,
         coverage=new.coverage,
         n_primitives=len(new.primitives),
+        n_fallback=sum(bool(by_index[t.index].fallback) for t in tasks if t.index in costs),
     )
     return GenerationOutcome(new, report)
 
@@ -297,12 +302,25 @@ def termination_reason(reports: Sequence[GenerationReport], config: EvolutionCon
     accepted nothing; once the database no longer spreads (the generation filled no new
     condition set), the offspring average rising like for like
     (:func:`offspring_average_rose`, if ``config.stop_when_worse``); the generation cap.
+    With ``config.method == "thesis"`` the literal rule instead: the average torque cost
+    of the database (``torque_avg``) worse than after the previous generation.
     """
     if not reports:
         return None
     last = reports[-1]
     if last.accepted == 0:
         return f"generation {last.generation} changed nothing"
+    if config.method == "thesis":
+        if config.stop_when_worse and len(reports) >= 2:
+            before = reports[-2].torque_avg
+            if last.torque_avg > before:
+                return (
+                    f"generation {last.generation}: database average torque cost rose from "
+                    f"{before:.6g} to {last.torque_avg:.6g} (Section 3.2.5)"
+                )
+        if last.generation >= config.max_generations:
+            return f"generation cap ({config.max_generations})"
+        return None
     spreading = len(reports) < 2 or last.coverage > reports[-2].coverage
     rose = offspring_average_rose(reports[-2], last) if not spreading else None
     if config.stop_when_worse and rose is not None:

@@ -30,7 +30,7 @@ returned.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -89,6 +89,9 @@ class OffspringResult:
         reason: why it was rejected (``""`` when not).
         initial_cost: torque cost at ``gamma_0`` (NaN if infeasible).
         n_evaluations: objective evaluations of the optimiser.
+        fallback: dimensions whose boundary conditions Eq. 3.2 could not meet within
+            Eq. 3.6 (``method="thesis"`` only; see
+            :mod:`pcaimit.evolution.thesis_offspring`), ``{dimension: reason}``.
     """
 
     index: int
@@ -96,6 +99,7 @@ class OffspringResult:
     reason: str
     initial_cost: float
     n_evaluations: int
+    fallback: dict[int, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -125,12 +129,14 @@ class OffspringProblem:
         sigma: bound half-widths, shape ``(n_dims, m)`` (0 for absent components).
         B: ``dp/dgamma`` per dimension, shape ``(n_dims, n_steps, m)``.
         p_base: ``p`` at ``gamma = 0``, shape ``(n_steps, n_dims)``.
+        z_start: where the optimiser starts, shape ``(n_dims * m,)``; ``None`` for 0.
     """
 
     gamma0: NDArray[np.float64]
     sigma: NDArray[np.float64]
     B: NDArray[np.float64]
     p_base: NDArray[np.float64]
+    z_start: NDArray[np.float64] | None = None
 
     @property
     def free(self) -> NDArray[np.bool_]:
@@ -218,12 +224,18 @@ def make_offspring(
     Returns:
         :class:`OffspringResult`; deterministic for the same inputs.
     """
+    fallback: dict[int, str] = {}
     try:
-        problem = offspring_problem(task, config, dt=dt)
+        if config.method == "thesis":
+            from pcaimit.evolution.thesis_offspring import thesis_problem  # imports this module
+
+            problem, fallback, _ = thesis_problem(task, config)
+        else:
+            problem = offspring_problem(task, config, dt=dt)
     except PcaimitError as exc:
         return _reject(task, f"parents degenerate: {exc}")
     free = problem.free
-    z0 = np.zeros(free.size)
+    z0 = np.zeros(free.size) if problem.z_start is None else np.array(problem.z_start)
     start = problem.cost_and_gradient(z0, arm, dt)
     if start is None:
         p0 = problem.trajectory(z0)
@@ -274,4 +286,4 @@ def make_offspring(
         generation=task.generation,
         label=f"cs{task.index}",
     )
-    return OffspringResult(task.index, primitive, "", f0, evaluations)
+    return OffspringResult(task.index, primitive, "", f0, evaluations, fallback)
