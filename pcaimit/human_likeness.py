@@ -28,12 +28,14 @@ from scipy.signal import find_peaks
 
 from pcaimit.derivative import derivative
 from pcaimit.errors import ShapeError
+from pcaimit.evolution.population import Population
 from pcaimit.time_normalisation import resample
 from pcaimit.validation import check_positive
 
 __all__ = [
     "HumanLikeness",
     "HumanLikenessSummary",
+    "generation_summary",
     "human_likeness",
     "log_dimensionless_jerk",
     "peak_mean_speed",
@@ -270,3 +272,30 @@ def summarise(measures: HumanLikeness) -> HumanLikenessSummary:
         peak_speed_median=med(measures.peak_speed),
         rms_to_demo_median=med(measures.rms_to_demo),
     )
+
+
+def generation_summary(
+    population: Population,
+    generation: int,
+    dt: float,
+    *,
+    demonstrations: ArrayLike | None = None,
+) -> HumanLikenessSummary:
+    """Medians over the offspring that generation ``generation`` put into the database.
+
+    For MLflow (``sparc_median``, ``log_jerk_median``, ``speed_peaks_median``,
+    ``peak_mean_speed_median`` at step ``generation``) and ``report.json``; call it from
+    ``on_generation(report, population)`` with ``report.generation``. An idle generation
+    gives ``n == 0`` and NaN medians.
+
+    Args:
+        population: the database after the generation.
+        generation: the generation whose kept offspring are measured.
+        dt: sampling period in [s].
+        demonstrations: ``(n_demos, n_steps, 4)`` for the RMS distance, optional.
+    """
+    new = [s.p for s in population.slots if s is not None and s.generation == generation]
+    if not new:
+        nan = float("nan")
+        return HumanLikenessSummary(0, nan, nan, nan, nan, nan, nan)
+    return human_likeness(np.stack(new), dt, demonstrations=demonstrations).summary()

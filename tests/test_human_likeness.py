@@ -121,3 +121,29 @@ def test_summary_is_the_median_and_names_the_logged_metrics() -> None:
 def test_wrong_shape_is_named() -> None:
     with pytest.raises(ShapeError, match=r"p: expected"):
         wrist_speed(np.zeros((10,)), DT)
+
+
+def test_generation_summary_measures_only_that_generations_offspring() -> None:
+    from pcaimit.evolution import Population, Primitive
+    from pcaimit.human_likeness import generation_summary
+
+    def prim(p: np.ndarray, generation: int) -> Primitive:
+        return Primitive(p, np.zeros((N, 7)), 1.0, "offspring", generation, "cs")
+
+    pop = Population((), (prim(minimum_jerk(), 1), prim(oscillating(), 2), None), 2)
+    assert generation_summary(pop, 1, DT).speed_peaks_median == 1
+    assert generation_summary(pop, 2, DT).speed_peaks_median > 3
+    assert generation_summary(pop, 3, DT).n == 0
+
+
+def test_figure_has_torque_and_four_measures() -> None:
+    from pcaimit.human_likeness_figure import human_likeness_figure
+
+    s = human_likeness(np.stack([minimum_jerk(), oscillating()]), DT).summary()
+    fig = human_likeness_figure(
+        {"table": [3.0, 2.0, 1.0]},
+        {"table": [s, s]},
+        demonstrations={"table": s},
+        online={"table": s},
+    )
+    assert len(fig.axes) == 5
