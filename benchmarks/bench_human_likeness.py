@@ -22,16 +22,16 @@ import ast
 import itertools
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import fields, replace
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from pcaimit.database import MotionDatabase
+from pcaimit.database.motion_database import COMPONENT_CUTOFF
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
-from pcaimit.evolution.component_smoothing import cosine_lowpass
 from pcaimit.human_likeness import HumanLikenessSummary, human_likeness
-from pcaimit.reconstruction import MotionBasis
+from pcaimit.mocap.retarget_config import RetargetConfig
 from pcaimit.robot import Arm
 from pcaimit.workspace import find_condition_sets, load_workspace
 
@@ -90,18 +90,34 @@ def row(name: str, s: HumanLikenessSummary, torque: float, extra: str = "") -> s
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--case", default="table", choices=["table", "shelf"])
+    parser.add_argument(
+        "--retarget-smoothing", type=float, default=None, help="RetargetConfig.smoothing [Hz]"
+    )
     parser.add_argument("--set", action="append", default=[], help="EvolutionConfig name=value")
     parser.add_argument("--targets", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--online-lam", type=float, default=0.1, help="lam of Eq. 2.10 online")
+    parser.add_argument("--online-correction", default="linear", choices=["linear", "hermite"])
+    parser.add_argument("--online-lam", type=float, default=1e-2, help="lam of Eq. 2.10 online")
     parser.add_argument(
-        "--online-cutoff", type=float, default=None, help="low-pass of the stored components [Hz]"
+        "--online-cutoff",
+        type=float,
+        default=None,
+        help="low-pass of the stored components [Hz], 0 for none; default COMPONENT_CUTOFF "
+        "with method pcaimit, none with method thesis",
+    )
+    parser.add_argument(
+        "--online-stored", type=int, default=5, help="components stored per cluster"
     )
     args = parser.parse_args()
     config = EvolutionConfig(**parse_overrides(args.set))
     arm = Arm.default()
     t0 = time.perf_counter()
-    demos = retarget_folder(DEMOS_DIR / args.case, arm)
+    rconfig = (
+        None
+        if args.retarget_smoothing is None
+        else RetargetConfig(smoothing=args.retarget_smoothing)
+    )
+    demos = retarget_folder(DEMOS_DIR / args.case, arm, config=rconfig)
     prims = demonstration_primitives(demos, arm)
     dt = demos[0].dt
     D = np.stack([d.p for d in prims])
@@ -126,7 +142,11 @@ def main() -> None:
         lines.append(row(f"offspring kept, generation {rep.generation}", s, torque, extra))
         print(lines[-1], flush=True)
 
-    print(f"case {args.case}, config {config.to_dict()}")
+    print(
+        f"case {args.case}, config {config.to_dict()}, online: lam {args.online_lam}, "
+        f"{args.online_correction} fitting, stored components {args.online_stored}, "
+        f"low-pass {args.online_cutoff if args.online_cutoff is not None else 'default'}"
+    )
     print(
         "| motions | n | SPARC | speed peaks | peak/mean speed | log dimensionless jerk | "
         "peak speed [m/s] | RMS to nearest demo [cm] | torque cost (mean) | notes |"
@@ -145,26 +165,22 @@ def main() -> None:
         result = evolve(prims, cs, config, arm, start=start, dt=dt, on_generation=on_generation)
     t2 = time.perf_counter()
     final = np.stack([p.p for p in result.population.primitives])
-    db = MotionDatabase.from_primitives(final, workspace, start=start, dt=dt, arm=arm)
-    if args.online_cutoff is not None:
-        S = cosine_lowpass(db.n_steps, dt, args.online_cutoff)
-        db = MotionDatabase(
-            [
-                replace(
-                    c,
-                    basis=MotionBasis(
-                        c.basis.mean, c.basis.components @ S, c.basis.explained_variance_ratio, dt
-                    ),
-                )
-                for c in db.clusters
-            ],
-            workspace,
-            start,
-            dt,
-            arm,
-        )
+    cutoff = args.online_cutoff
+    if cutoff is None:
+        cutoff = COMPONENT_CUTOFF if config.method == "pcaimit" else 0.0
+    db = MotionDatabase.from_primitives(
+        final,
+        workspace,
+        start=start,
+        dt=dt,
+        arm=arm,
+        n_stored=args.online_stored,
+        component_cutoff=cutoff or None,
+    )
     targets = random_targets(workspace, arm, args.targets)
-    motions = [db.generate(x, lam=args.online_lam) for x in targets]
+    motions = [
+        db.generate(x, lam=args.online_lam, correction=args.online_correction) for x in targets
+    ]
     ok = [m for m in motions if m.feasible]
     on = human_likeness(np.stack([m.p for m in ok]), dt, demonstrations=D).summary()
     on_torque = float(np.mean([m.torque_cost for m in ok]))

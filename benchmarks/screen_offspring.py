@@ -22,6 +22,7 @@ from pcaimit.evolution import EvolutionConfig, Population, evolve, make_offsprin
 from pcaimit.evolution.offspring import offspring_problem
 from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import human_likeness
+from pcaimit.mocap.retarget_config import RetargetConfig
 from pcaimit.mocap.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import find_condition_sets, load_workspace
@@ -30,12 +31,20 @@ from pcaimit.workspace import find_condition_sets, load_workspace
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--case", default="table")
+    parser.add_argument(
+        "--retarget-smoothing", type=float, default=None, help="RetargetConfig.smoothing [Hz]"
+    )
     parser.add_argument("--set", action="append", default=[])
     parser.add_argument("--generation", type=int, default=1, help="screen this generation")
     args = parser.parse_args()
     config = EvolutionConfig(**parse_overrides(args.set))
     arm = Arm.default()
-    demos = retarget_folder(DEMOS_DIR / args.case, arm)
+    rconfig = (
+        None
+        if args.retarget_smoothing is None
+        else RetargetConfig(smoothing=args.retarget_smoothing)
+    )
+    demos = retarget_folder(DEMOS_DIR / args.case, arm, config=rconfig)
     prims = demonstration_primitives(demos, arm)
     dt = demos[0].dt
     cs = find_condition_sets(load_workspace(args.case), arm)

@@ -151,8 +151,10 @@ def test_deterministic_and_executor_independent(setup, result):
 def test_optimisation_lowers_the_cost_from_the_ridge_start(setup):
     arm, demos, cs, _config, start = setup
     pop = Population(demos, (None,) * cs.n_reachable, 0)
-    tasks, _ = offspring_tasks(pop, cs, EvolutionConfig(max_iterations=10), arm, start)
-    res = make_offspring(tasks[0], config=EvolutionConfig(max_iterations=10), arm=arm, dt=DT)
+    # without the peak/mean constraint: these minimum-jerk parents leave it no room
+    config = EvolutionConfig(max_iterations=10, peak_mean_tolerance=None)
+    tasks, _ = offspring_tasks(pop, cs, config, arm, start)
+    res = make_offspring(tasks[0], config=config, arm=arm, dt=DT)
     assert res.primitive is not None and res.reason == ""
     assert res.primitive.cost < res.initial_cost
     assert res.n_evaluations > 1
@@ -270,3 +272,55 @@ def test_termination_rule():
         == "generation 2 changed nothing"
     )
     assert termination_reason([_report(5, 0.9, {0: 1.0})], config) == "generation cap (5)"
+
+
+def test_low_pass_directions_keep_the_boundary_conditions_and_remove_jitter(setup):
+    from pcaimit.reconstruction.boundary_conditions import boundary_functional
+
+    arm, demos, cs, _config, start = setup
+    rng = np.random.default_rng(5)
+    noisy = [
+        Primitive(
+            d.p + np.r_[rng.normal(0, 1e-3, (N_STEPS, 3)).T, [np.zeros(N_STEPS)]].T,
+            d.q,
+            d.cost,
+            d.origin,
+            0,
+            d.label,
+        )
+        for d in demos
+    ]
+    pop = Population(tuple(noisy), (None,) * cs.n_reachable, 0)
+    tasks, _ = offspring_tasks(pop, cs, EvolutionConfig(), arm, start)
+    task = tasks[0]
+    b = np.stack([task.start, task.target, np.zeros(4), np.zeros(4)], axis=1)
+    L = boundary_functional(N_STEPS)
+    smooth = offspring_problem(task, EvolutionConfig(), dt=DT)
+    raw = offspring_problem(task, EvolutionConfig(component_cutoff=None, start_cutoff=None), dt=DT)
+    z = np.where(smooth.free, 1.0, 0.0)
+    for problem in (smooth, raw):
+        np.testing.assert_allclose(L @ problem.trajectory(z), b.T, atol=1e-9)
+
+    def jitter(problem):  # third difference of the deviation the optimiser can add
+        d = problem.trajectory(z) - problem.trajectory(np.zeros_like(z))
+        return np.abs(np.diff(d[:, :3], 3, axis=0)).max()
+
+    assert jitter(smooth) < 0.2 * jitter(raw)
+
+
+def test_peak_mean_constraint_bounds_the_offspring(setup):
+    from pcaimit.human_likeness import peak_mean_speed, wrist_speed
+
+    arm, demos, cs, _config, start = setup
+    pop = Population(demos, (None,) * cs.n_reachable, 0)
+    config = EvolutionConfig(max_iterations=10)
+    task = offspring_tasks(pop, cs, config, arm, start).tasks[0]
+    res = make_offspring(task, config=config, arm=arm, dt=DT)
+    limit = 1.05 * np.median([peak_mean_speed(v) for v in wrist_speed(task.parents, DT)])
+    pm = peak_mean_speed(wrist_speed(res.primitive.p, DT))
+    assert pm <= limit or res.primitive.cost == res.initial_cost
+    free = make_offspring(
+        task, config=EvolutionConfig(max_iterations=10, peak_mean_tolerance=None), arm=arm, dt=DT
+    )
+    assert free.primitive.cost < res.primitive.cost  # the constraint is what held it back
+    assert peak_mean_speed(wrist_speed(free.primitive.p, DT)) > limit

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.lowpass import lowpass_operator
 from pcaimit.workspace.regions import Workspace
 
 __all__ = ["Cluster", "build_clusters", "choose_q_E"]
@@ -59,6 +60,7 @@ def build_clusters(
     *,
     n_stored: int = 5,
     min_members: int = 2,
+    component_cutoff: float | None = None,
 ) -> tuple[Cluster, ...]:
     """Cluster primitives by region and fit each cluster's basis.
 
@@ -69,6 +71,9 @@ def build_clusters(
         n_stored: components stored per dimension (at most ``members``; 3 are used
             online, the rest are kept with their explained variance).
         min_members: regions with fewer primitives get no cluster.
+        component_cutoff: low-pass the stored components at this frequency in [Hz]
+            (:func:`pcaimit.reconstruction.lowpass.lowpass_operator`), ``None`` to store
+            them as fitted (beyond the thesis; issue 15).
 
     Returns:
         clusters in region order.
@@ -85,6 +90,11 @@ def build_clusters(
             continue
         Y = trajectories[idx]
         basis = MotionBasis.fit(Y, dt=dt, n_components=min(n_stored, len(idx)))
+        if component_cutoff is not None:
+            S = lowpass_operator(Y.shape[1], dt, component_cutoff)
+            basis = MotionBasis(
+                basis.mean, basis.components @ S, basis.explained_variance_ratio, dt
+            )  # S is symmetric: components @ S smooths each along time
         stored = np.array(targets[idx])
         stored.setflags(write=False)
         clusters.append(Cluster(region=region, basis=basis, targets=stored))

@@ -22,17 +22,17 @@ from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.curve_fitting import Correction
 from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["ONLINE_LAM", "Motion", "MotionDatabase"]
+__all__ = ["COMPONENT_CUTOFF", "Motion", "MotionDatabase"]
 
-#: Default ridge parameter of online generation (Eq. 2.10). 0.1 rather than 1e-2: the
-#: cluster components carry the demonstrations' tremor and a weaker ridge amplifies it
-#: (table case, final database, 200 targets: 8 speed peaks at 1e-2, 5 at 0.1, against the
-#: demonstrations' 6; issue 15, benchmarks/bench_human_likeness.py --online-lam).
-ONLINE_LAM = 0.1
+#: Default low-pass of the stored cluster components in [Hz] (issue 15): shelf case, final
+#: database, 200 targets: 6 speed peaks and log dimensionless jerk 12.0 as fitted, 1 and 8.6
+#: at 1 Hz, against the demonstrations' 1 and 10.0.
+COMPONENT_CUTOFF = 1.0
 
 
 @dataclass(frozen=True)
@@ -105,9 +105,17 @@ class MotionDatabase:
         arm: Arm,
         metadata: dict[str, Any] | None = None,
         n_stored: int = 5,
+        component_cutoff: float | None = COMPONENT_CUTOFF,
     ) -> MotionDatabase:
-        """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3)."""
-        clusters = build_clusters(trajectories, workspace, dt, n_stored=n_stored)
+        """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3).
+
+        ``component_cutoff`` [Hz] low-passes the stored components
+        (:func:`~pcaimit.database.clusters.build_clusters`); ``None`` for the thesis's
+        database as fitted.
+        """
+        clusters = build_clusters(
+            trajectories, workspace, dt, n_stored=n_stored, component_cutoff=component_cutoff
+        )
         return cls(clusters, workspace, start, dt, arm, metadata)
 
     @property
@@ -153,10 +161,11 @@ class MotionDatabase:
         target_xyz: ArrayLike,
         start: ArrayLike | None = None,
         q_E: float | None = None,
-        lam: float | str = ONLINE_LAM,
+        lam: float | str = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,
+        correction: Correction = "linear",
     ) -> Motion:
         """Reaching motion to a target (Chapter 4).
 
@@ -170,6 +179,8 @@ class MotionDatabase:
             nearest: outside the workspace, use the nearest region (flagged) instead of
                 raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
             with_cost: also compute the torque cost of Eq. 3.4 (about 1 ms).
+            correction: curve fitting, ``"linear"`` (Eq. 2.12) or ``"hermite"`` (velocities
+                exact too; see :mod:`pcaimit.reconstruction.curve_fitting`).
 
         Returns:
             :class:`Motion`.
@@ -179,7 +190,7 @@ class MotionDatabase:
         q_goal = choose_q_E(cluster.targets, xyz) if q_E is None else float(q_E)
         p0 = self.start if start is None else check_array(start, "start", (4,))
         goal = np.append(xyz, q_goal)
-        p = cluster.basis.generate(p0, goal, lam=lam, correction="linear")
+        p = cluster.basis.generate(p0, goal, lam=lam, correction=correction)
         return self._motion(p, cluster.region, outside, with_cost)
 
     def replan(
@@ -188,7 +199,7 @@ class MotionDatabase:
         t_c: float,
         new_target_xyz: ArrayLike,
         q_E: float | None = None,
-        lam: float | str = ONLINE_LAM,
+        lam: float | str = 1e-2,
         *,
         nearest: bool = False,
         with_cost: bool = True,

@@ -18,8 +18,13 @@ _DEFAULTS: dict[str, tuple[Any, Any]] = {
     "n_components": (2, 4),
     "max_iterations": (15, 500),
     "max_line_search": (4, 20),
-    "component_cutoff": (0.25, None),
+    "component_cutoff": (0.5, None),
+    "start_cutoff": (2.0, None),
+    "peak_mean_tolerance": (1.05, None),
 }
+
+#: Fields whose ``None`` means "off"; their "take the method's default" marker is "default".
+_OPTIONAL = ("component_cutoff", "start_cutoff", "peak_mean_tolerance")
 
 
 @dataclass(frozen=True)
@@ -58,10 +63,20 @@ class EvolutionConfig:
             scipy's default of 20 an offspring took ~70 evaluations for a 12 % cost
             reduction, with 4 it takes ~13 for 9 % (shelf case, first generation).
         stop_when_worse: stop when the average torque cost rises (Section 3.2.5).
-        component_cutoff: the optimiser moves the offspring only along the cosine low-pass
-            part of the components, below this frequency in [Hz]
-            (:mod:`pcaimit.evolution.component_smoothing`); ``None`` to use them as they
-            are (pcaimit 0.25 Hz, thesis ``None``).
+        component_cutoff: the optimiser moves the offspring only along the low-pass part
+            of the components (:mod:`pcaimit.reconstruction.lowpass`, gain 1/2 at this
+            frequency in [Hz]); ``None`` to use them as they are (pcaimit 0.5 Hz, thesis
+            ``None``).
+        start_cutoff: the components are low-passed at this frequency [Hz] before
+            anything else, so also for the ridge start of Eq. 2.10 (pcaimit 2 Hz, thesis
+            ``None``). Without it the starts of later generations inherit the ripples of
+            earlier offspring and the shelf case drifts from 1 to 8 speed peaks.
+        peak_mean_tolerance: a human-likeness constraint on the optimiser's result: the
+            offspring is the cheapest trial point whose peak / mean wrist speed is at most
+            this factor times the parents' median (the start counts even above it);
+            ``None`` for no constraint (pcaimit 1.05, thesis ``None``). The torque optimum
+            speeds the middle of the reach up: table case, 2.18 against the demonstrations'
+            1.91 without it.
     """
 
     method: Method = "pcaimit"
@@ -76,6 +91,8 @@ class EvolutionConfig:
     max_line_search: int = None  # type: ignore[assignment]
     stop_when_worse: bool = True
     component_cutoff: float | None = "default"  # type: ignore[assignment]
+    start_cutoff: float | None = "default"  # type: ignore[assignment]
+    peak_mean_tolerance: float | None = "default"  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -85,7 +102,7 @@ class EvolutionConfig:
         pick = METHODS.index(self.method)
         for name, defaults in _DEFAULTS.items():
             value = getattr(self, name)
-            if value is None if name != "component_cutoff" else value == "default":
+            if value is None if name not in _OPTIONAL else value == "default":
                 object.__setattr__(self, name, defaults[pick])
         n_sigma = self.n_components + (self.method == "thesis")
         for name, wide, narrow in (("sigma_position", 0.05, 0.01), ("sigma_angle", 0.3, 0.05)):
@@ -116,10 +133,11 @@ class EvolutionConfig:
                 "max_generations, max_iterations, max_line_search: expected >= 1, got "
                 f"{self.max_generations!r}, {self.max_iterations!r}, {self.max_line_search!r}"
             )
-        if self.component_cutoff is not None and not self.component_cutoff > 0:
-            raise InvalidValueError(
-                f"component_cutoff: expected None or > 0 Hz, got {self.component_cutoff!r}"
-            )
+        for name in _OPTIONAL:
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                unit = "" if name == "peak_mean_tolerance" else " Hz"
+                raise InvalidValueError(f"{name}: expected None or > 0{unit}, got {value!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (for manifests and experiment tracking)."""

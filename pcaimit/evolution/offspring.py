@@ -37,11 +37,12 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from pcaimit.errors import InvalidValueError, PcaimitError, UnreachableTargetError
-from pcaimit.evolution.component_smoothing import cosine_lowpass
 from pcaimit.evolution.config import EvolutionConfig
 from pcaimit.evolution.population import Primitive
+from pcaimit.human_likeness import peak_mean_speed, wrist_speed
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
 from pcaimit.reconstruction.curve_fitting import correction_operator
+from pcaimit.reconstruction.lowpass import lowpass_operator
 from pcaimit.reconstruction.operators import boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension
 from pcaimit.reconstruction.ridge_regression import ridge_gain
@@ -187,6 +188,10 @@ def offspring_problem(
     m = config.n_components
     fit = pca_per_dimension(parents, m)
     mean, C = fit.mean, fit.components  # (n_steps, n_dims), (n_dims, m, n_steps)
+    if config.start_cutoff is not None:
+        if dt is None:
+            raise InvalidValueError("dt: needed with EvolutionConfig.start_cutoff")
+        C = C @ lowpass_operator(n_steps, dt, config.start_cutoff)  # S is symmetric
     L = boundary_functional(n_steps)
     K = correction_operator("hermite", n_steps)
     b = np.stack([task.start, task.target, np.zeros(n_dims), np.zeros(n_dims)], axis=1)
@@ -201,13 +206,26 @@ def offspring_problem(
         # of the components: p = p(gamma0) + B_s (gamma - gamma0), L @ B_s = 0
         if dt is None:
             raise InvalidValueError("dt: needed with EvolutionConfig.component_cutoff")
-        CS = cosine_lowpass(n_steps, dt, config.component_cutoff) @ CT
+        CS = lowpass_operator(n_steps, dt, config.component_cutoff) @ CT
         BS = CS - K @ (L @ CS)
         p_base = p_base + np.einsum("kti,ki->tk", B - BS, gamma0)
         B = BS
     sigma = np.array([config.sigma_position] * 3 + [config.sigma_angle], dtype=np.float64)
     sigma = np.where(fit.explained_variance_ratio > 0, sigma[:n_dims], 0.0)
     return OffspringProblem(gamma0=gamma0, sigma=sigma, B=B, p_base=p_base)
+
+
+def _peak_mean(p: NDArray[np.float64], dt: float) -> float:
+    """Peak / mean wrist speed of ``p`` (n_steps, 4) (:mod:`pcaimit.human_likeness`)."""
+    return peak_mean_speed(wrist_speed(p, dt))
+
+
+def _peak_mean_limit(task: OffspringTask, config: EvolutionConfig, dt: float) -> float | None:
+    """``config.peak_mean_tolerance`` times the parents' median peak / mean speed, or None."""
+    if config.peak_mean_tolerance is None:
+        return None
+    v = wrist_speed(task.parents, dt)
+    return config.peak_mean_tolerance * float(np.median([peak_mean_speed(x) for x in v]))
 
 
 def make_offspring(
@@ -249,6 +267,7 @@ def make_offspring(
     f0, _, p0, q0 = start
     scale = 1.0 / max(f0, 1e-12)
     best = _Best(f0, p0, q0)
+    limit = _peak_mean_limit(task, config, dt)
     evaluations = 0
 
     def objective(zf: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
@@ -260,7 +279,7 @@ def make_offspring(
         if out is None:  # outside the reach or limits: steer back towards z = 0
             return _PENALTY * (1.0 + float(zf @ zf)), 2.0 * _PENALTY * zf
         f, grad, p, q = out
-        if f < best.cost:
+        if f < best.cost and (limit is None or _peak_mean(p, dt) <= limit):
             best.cost, best.p, best.q = f, p, q
         return f * scale, grad[free] * scale
 
