@@ -12,9 +12,11 @@ from pcaimit.errors import (
     DegenerateDataError,
     InvalidValueError,
     MarkerGapError,
+    MarkerMapFormatError,
     MarkerNotFoundError,
     MocapFormatError,
     NameNotFoundError,
+    OutputError,
     PcaimitError,
     RetargetingError,
     ShapeError,
@@ -23,6 +25,7 @@ from pcaimit.errors import (
     TimeOutOfRangeError,
     TooFewDemonstrationsError,
     UnreachableTargetError,
+    WorkspaceFormatError,
 )
 from pcaimit.reconstruction import MotionBasis
 
@@ -33,10 +36,12 @@ __all__ = [
     "DegenerateDataError",
     "InvalidValueError",
     "MarkerGapError",
+    "MarkerMapFormatError",
     "MarkerNotFoundError",
     "MocapFormatError",
     "MotionBasis",
     "NameNotFoundError",
+    "OutputError",
     "PcaimitError",
     "RetargetingError",
     "ShapeError",
@@ -45,5 +50,6 @@ __all__ = [
     "TimeOutOfRangeError",
     "TooFewDemonstrationsError",
     "UnreachableTargetError",
+    "WorkspaceFormatError",
     "__version__",
 ]

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import NO_LAB_FIXTURES, lab_fixture
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,18 +17,20 @@ from pcaimit.errors import (
     MarkerGapError,
     MarkerNotFoundError,
     PcaimitError,
+    RetargetingError,
 )
 from pcaimit.mocap import (
     ARM_POINTS,
     PYOMECA_MARKER_MAP,
     ArmMarkers,
     MarkerSet,
-    PostureError,
-    RetargetConfig,
-    RetargetingError,
-    base_from_lab_axes,
     read_arm_markers,
     read_markers,
+)
+from pcaimit.retargeting import (
+    PostureObjective,
+    RetargetConfig,
+    base_from_lab_axes,
     retarget,
     retarget_folder,
     scale_to_robot,
@@ -38,7 +41,7 @@ from pcaimit.time_normalisation import resample
 
 REPO = Path(__file__).resolve().parents[1]
 DEMOS = REPO / "data" / "demos"
-LAB_C3D = REPO.parent / "shared" / "fixtures" / "mocap" / "markers_analogs.c3d"
+LAB_C3D = lab_fixture("markers_analogs.c3d")
 NAMES = ("SHOULDER", "ELBOW", "WRIST", "THUMB", "PINKY")
 EXACT = RetargetConfig(smoothing=None, tolerance=1e-12, cost_tolerance=0.0)
 
@@ -147,7 +150,7 @@ def _random_target(arm: Arm, rng: np.random.Generator) -> np.ndarray:
 
 
 def test_objective_jacobian_matches_finite_differences(arm, rng):
-    objective = PostureError(arm, rng.uniform(0.5, 2.0, 9), 1.7)
+    objective = PostureObjective(arm, rng.uniform(0.5, 2.0, 9), 1.7)
     for _ in range(5):
         target = _random_target(arm, rng)
         q = rng.uniform(arm.lower + 0.1, arm.upper - 0.1)
@@ -171,10 +174,12 @@ def test_objective_jacobian_matches_finite_differences(arm, rng):
 
 
 def test_eq_a3_is_the_squared_misalignment(arm, rng):
-    objective = PostureError(arm, np.array([1.0, 1, 1, 0, 0, 0, 0, 0, 0]), 1.0)
+    objective = PostureObjective(arm, np.array([1.0, 1, 1, 0, 0, 0, 0, 0, 0]), 1.0)
     target = _random_target(arm, rng)
     q = rng.uniform(arm.lower, arm.upper)
-    r, _ = objective.residual(q, target)
+    residual = objective.residual(q, target)
+    r = residual.rho
+    assert residual.jacobian.shape == (12, 7)
     pts = arm.positions(q)
     upper = pts.elbow - pts.shoulder
     n = target[3]
@@ -368,7 +373,7 @@ def test_folder_without_files_is_an_error(arm, tmp_path):
 
 
 # ----------------------------------------------------------------------------- real lab file
-@pytest.mark.skipif(not LAB_C3D.is_file(), reason=f"no lab fixture at {LAB_C3D}")
+@pytest.mark.skipif(not LAB_C3D.is_file(), reason=NO_LAB_FIXTURES)
 def test_real_lab_recording_retargets(arm):
     rec = read_markers(LAB_C3D)
     forward = np.nanmean(rec.marker("Daphnee:STER") - rec.marker("Daphnee:T1"), axis=0)

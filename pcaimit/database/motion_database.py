@@ -12,13 +12,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
 from pcaimit.database.clusters import Cluster, build_clusters, choose_q_E
+from pcaimit.database.layout_checks import check_stored_layout
 from pcaimit.database.storage import read_npz, write_npz
 from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTargetError
 from pcaimit.reconstruction import MotionBasis
@@ -27,12 +28,25 @@ from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["COMPONENT_CUTOFF", "Motion", "MotionDatabase"]
+__all__ = ["COMPONENT_CUTOFF", "ClusterLookup", "Motion", "MotionDatabase"]
 
 #: Default low-pass of the stored cluster components in [Hz] (issue 15): shelf case, final
 #: database, 200 targets: 6 speed peaks and log dimensionless jerk 12.0 as fitted, 1 and 8.6
 #: at 1 Hz, against the demonstrations' 1 and 10.0.
 COMPONENT_CUTOFF = 1.0
+
+
+class ClusterLookup(NamedTuple):
+    """The cluster used for a target.
+
+    Attributes:
+        cluster: the cluster whose basis reconstructs the motion.
+        outside: True when it is not the target's own region (target outside the
+            workspace, or its region has no cluster) and the nearest one was chosen.
+    """
+
+    cluster: Cluster
+    outside: bool
 
 
 @dataclass(frozen=True)
@@ -123,7 +137,7 @@ class MotionDatabase:
         """Samples per motion."""
         return self.clusters[0].basis.n_steps
 
-    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[Cluster, bool]:
+    def cluster_for(self, xyz: ArrayLike, *, nearest: bool = False) -> ClusterLookup:
         """The cluster used for a target, and whether it was chosen as the nearest one.
 
         A target inside the workspace in a region without a cluster uses the populated
@@ -135,7 +149,7 @@ class MotionDatabase:
             regions = np.array(sorted(self._by_region))
             d = np.linalg.norm(self._centres[regions] - np.asarray(xyz, float), axis=1)
             cluster, outside = self._by_region[int(regions[int(np.argmin(d))])], True
-        return cluster, outside
+        return ClusterLookup(cluster, outside)
 
     # ---------------------------------------------------------------- online generation
     def _motion(
@@ -145,8 +159,9 @@ class MotionDatabase:
             q = self.arm.ik(p, self.arm.rest_posture)
             ok = np.ones(p.shape[0], dtype=bool)
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-        except UnreachableTargetError:
-            ok = self.arm.reachable(p, self.arm.rest_posture)
+        except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
+            ok = np.ones(p.shape[0], dtype=bool)
+            ok[np.asarray(exc.frames, dtype=np.intp)] = False
             q = np.full((p.shape[0], 7), np.nan)
             good = np.flatnonzero(ok)
             if good.size:
@@ -266,7 +281,9 @@ class MotionDatabase:
             joints = list(manifest["robot"]["joints"])
             if joints != list(robot.joint_names):
                 raise DatabaseFormatError(
-                    f"{path}: written for joints {joints}, the arm has {list(robot.joint_names)}"
+                    path,
+                    "robot.joints",
+                    f"written for joints {joints}, the arm has {list(robot.joint_names)}",
                 )
             w = manifest["workspace"]
             workspace = Workspace(
@@ -279,6 +296,7 @@ class MotionDatabase:
                     for b in w["furniture"]
                 ),
             )
+            check_stored_layout(path, manifest, arrays, workspace)
             dt = float(manifest["dt"])
             clusters = []
             for c in manifest["clusters"]:
@@ -296,6 +314,7 @@ class MotionDatabase:
         except DatabaseFormatError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
+            field = str(exc.args[0]) if isinstance(exc, KeyError) else None
             raise DatabaseFormatError(
-                f"{path}: inconsistent manifest or arrays ({exc!r})"
+                path, field, f"inconsistent manifest or arrays ({exc!r})"
             ) from None

@@ -10,12 +10,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pcaimit.errors import NameNotFoundError, PcaimitError
+from pcaimit.bundled_data import bundled_path
+from pcaimit.errors import NameNotFoundError, WorkspaceFormatError
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["CASES_DIR", "case_names", "load_workspace"]
 
-CASES_DIR = Path(__file__).resolve().parents[2] / "data" / "workspaces"
+CASES_DIR = bundled_path("workspaces")
 
 
 def case_names() -> tuple[str, ...]:
@@ -28,23 +29,30 @@ def load_workspace(case: str | Path) -> Workspace:
 
     Raises:
         NameNotFoundError: unknown case name (lists the bundled ones).
-        PcaimitError: unreadable or malformed file (names the file and the field).
+        WorkspaceFormatError: unreadable or malformed file (names the file and the field).
     """
     path = Path(case)
     if path.suffix != ".json":
         path = CASES_DIR / f"{case}.json"
         if not path.is_file():
-            raise NameNotFoundError(
-                f"workspace case {str(case)!r} not found; bundled cases: {', '.join(case_names())}"
-            )
+            raise NameNotFoundError("workspace case", str(case), case_names())
     try:
         raw = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise PcaimitError(f"{path}: cannot read the workspace file ({exc})") from None
+        raise WorkspaceFormatError(path, None, f"cannot read the workspace file ({exc})") from None
+    if not isinstance(raw, dict):
+        raise WorkspaceFormatError(
+            path, None, f"expected a JSON object with name, lower, upper, got {type(raw).__name__}"
+        )
+    furniture_raw = raw.get("furniture", ())
+    if not isinstance(furniture_raw, list | tuple) or not all(
+        isinstance(b, dict) for b in furniture_raw
+    ):
+        raise WorkspaceFormatError(path, "furniture", "furniture must be a list of objects")
     try:
         furniture = tuple(
             Box(name=str(b["name"]), lower=tuple(b["lower"]), upper=tuple(b["upper"]))
-            for b in raw.get("furniture", ())
+            for b in furniture_raw
         )
         return Workspace(
             name=str(raw["name"]),
@@ -54,6 +62,7 @@ def load_workspace(case: str | Path) -> Workspace:
             furniture=furniture,
         )
     except KeyError as exc:
-        raise PcaimitError(f"{path}: missing field {exc.args[0]!r}") from None
+        field = str(exc.args[0])
+        raise WorkspaceFormatError(path, field, f"missing field {field!r}") from None
     except (TypeError, ValueError) as exc:
-        raise PcaimitError(f"{path}: {exc}") from None
+        raise WorkspaceFormatError(path, None, str(exc)) from None

@@ -7,12 +7,13 @@ thickness; for membership such a flat region counts as a slab of ``region_size``
 on the plane (a target a few mm above the table plane is in it). Regions are *closed*
 boxes: a point on a face shared by two regions belongs to both
 (:meth:`Workspace.regions_containing`), which is how a primitive on a shared corner joins
-every cluster around it (METHOD.md, export).
+every cluster around it (docs/method.md, export).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,10 +21,14 @@ from numpy.typing import ArrayLike, NDArray
 from pcaimit.errors import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["Box", "Workspace"]
+__all__ = ["MAX_REGIONS", "Box", "ConditionPoints", "RegionLookup", "Workspace"]
 
 #: Tolerance in [m] of the closed-box membership tests.
 MEMBERSHIP_TOLERANCE = 1e-9
+
+#: Most regions a workspace may have: every region gets a cluster and nine condition sets
+#: get checked per region, so a tiny ``region_size`` would exhaust memory before any error.
+MAX_REGIONS = 100_000
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,32 @@ class Box:
             raise InvalidValueError(
                 f"box {self.name!r}: upper {self.upper} below lower {self.lower}"
             )
+
+
+class RegionLookup(NamedTuple):
+    """The region used for a target.
+
+    Attributes:
+        region: its index (C order over the region grid).
+        outside: True when the target is outside the workspace and the nearest region
+            was chosen.
+    """
+
+    region: int
+    outside: bool
+
+
+class ConditionPoints(NamedTuple):
+    """Positions of the condition sets of a workspace.
+
+    Attributes:
+        xyz: shape ``(n_points, 3)`` in [m]: region corners first (C order over the
+            corner grid), then region centres in region order.
+        is_centre: shape ``(n_points,)``, True for the region centres.
+    """
+
+    xyz: NDArray[np.float64]
+    is_centre: NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -84,6 +115,12 @@ class Workspace:
                 f"workspace {self.name!r}: upper {tuple(hi)} is below lower {tuple(lo)}"
             )
         counts = extent / size
+        n_regions = float(np.prod(np.maximum(np.round(counts), 1.0)))
+        if not n_regions <= MAX_REGIONS:
+            raise InvalidValueError(
+                f"workspace {self.name!r}: region_size {size} m splits the box into "
+                f"{n_regions:.3g} regions, more than {MAX_REGIONS}; use larger regions"
+            )
         whole = np.round(counts)
         if np.any(np.abs(counts - whole) > 1e-6):
             raise InvalidValueError(
@@ -164,7 +201,7 @@ class Workspace:
         gap = np.maximum(np.maximum(b[:, 0] - p, p - b[:, 1]), 0.0)
         return np.asarray(np.linalg.norm(gap, axis=1), dtype=np.float64)
 
-    def region_of(self, xyz: ArrayLike, *, nearest: bool = False) -> tuple[int, bool]:
+    def region_of(self, xyz: ArrayLike, *, nearest: bool = False) -> RegionLookup:
         """The region used for a target (the lowest index if it lies on a shared face).
 
         Args:
@@ -172,17 +209,18 @@ class Workspace:
             nearest: outside the workspace, return the nearest region instead of raising.
 
         Returns:
-            ``(region, outside)``: ``outside`` is True when ``nearest`` chose the region.
+            ``RegionLookup(region, outside)``: ``outside`` is True when ``nearest`` chose
+            the region.
 
         Raises:
             TargetOutsideWorkspaceError: outside the workspace and ``nearest`` is False.
         """
         found = self.regions_containing(xyz)
         if found:
-            return found[0], False
+            return RegionLookup(found[0], False)
         dist = self.distance_to_regions(xyz)
         if nearest:
-            return int(np.argmin(dist)), True
+            return RegionLookup(int(np.argmin(dist)), True)
         p = np.asarray(xyz, dtype=float)
         raise TargetOutsideWorkspaceError(
             f"target ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) m is outside workspace "
@@ -190,12 +228,13 @@ class Workspace:
             "nearest region); pass nearest=True to use the nearest region"
         )
 
-    def condition_points(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    def condition_points(self) -> ConditionPoints:
         """Positions of the condition sets: every region corner (shared ones once) and centre.
 
         Returns:
-            ``(xyz, is_centre)``: shape ``(n_points, 3)`` in [m] and ``(n_points,)``; corners
-            first in C order over the corner grid, then centres in region order.
+            ``ConditionPoints(xyz, is_centre)``: shape ``(n_points, 3)`` in [m] and
+            ``(n_points,)``; corners first in C order over the corner grid, then centres
+            in region order.
         """
         lo = np.asarray(self.lower)
         hi = np.asarray(self.upper)
@@ -210,4 +249,4 @@ class Workspace:
         # a flat axis makes the centre coincide with nothing, but keep points unique anyway
         _, first = np.unique(np.round(xyz, 9), axis=0, return_index=True)
         keep = np.sort(first)
-        return xyz[keep], is_centre[keep]
+        return ConditionPoints(xyz[keep], is_centre[keep])

@@ -1,4 +1,4 @@
-"""Errors of arm and hand postures (Appendix A, Eq. A.1-A.4) and their bounded minimiser.
+"""The posture objective of Appendix A (Eq. A.1-A.4) and its bounded minimiser.
 
 For one frame, with the scaled-model targets (wrist, thumb, pinky positions ``r^human``
 and the human upper-arm direction ``n = r_el,sh^human / |r_el,sh^human|``), the joint
@@ -34,6 +34,7 @@ joint limits, where Gauss-Newton converges only linearly).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -45,7 +46,7 @@ from pcaimit.errors import InvalidValueError
 from pcaimit.robot import Arm
 from pcaimit.validation import check_array
 
-__all__ = ["FrameSolution", "PostureError"]
+__all__ = ["FrameSolution", "PostureObjective", "WeightedResidual"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _POINTS = ("shoulder", "elbow", "wrist", "thumb", "pinky")
@@ -98,6 +99,14 @@ def _spd_solve(H: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.flo
     return np.asarray(x, dtype=np.float64)
 
 
+class WeightedResidual(NamedTuple):
+    """``rho(q)`` of Eq. A.1 (``f = rho @ rho``), shape ``(12,)``, and ``d rho / dq``,
+    shape ``(12, 7)``."""
+
+    rho: NDArray[np.float64]
+    jacobian: NDArray[np.float64]
+
+
 @dataclass(frozen=True)
 class FrameSolution:
     """Result of the minimisation of Eq. A.1 for one frame.
@@ -116,7 +125,7 @@ class FrameSolution:
     converged: bool
 
 
-class PostureError:
+class PostureObjective:
     """Eq. A.1-A.4 for one arm and one weighting, with a bounded minimiser.
 
     Holds one Pinocchio ``Data`` buffer: use one instance per thread.
@@ -169,9 +178,7 @@ class PostureError:
         J *= self._sqrt_w[:, None]
         return float(r @ r)
 
-    def residual(
-        self, q: NDArray[np.float64], target: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def residual(self, q: NDArray[np.float64], target: NDArray[np.float64]) -> WeightedResidual:
         """The weighted residual ``rho(q)`` and its Jacobian.
 
         Args:
@@ -180,11 +187,11 @@ class PostureError:
                 upper-arm direction, shape ``(4, 3)``, arm base frame.
 
         Returns:
-            ``rho`` of shape ``(12,)`` (``f = rho @ rho``, Eq. A.1) and ``d rho / dq`` of
-            shape ``(12, 7)``.
+            ``WeightedResidual(rho, jacobian)``: ``rho`` of shape ``(12,)``
+            (``f = rho @ rho``, Eq. A.1) and ``d rho / dq`` of shape ``(12, 7)``.
         """
         self._evaluate(np.asarray(q, dtype=np.float64), target)
-        return self._r.copy(), self._J.copy()
+        return WeightedResidual(self._r.copy(), self._J.copy())
 
     def cost(self, q: NDArray[np.float64], target: NDArray[np.float64]) -> float:
         """``f(q)`` of Eq. A.1 for one frame (see :meth:`residual` for the arguments)."""
