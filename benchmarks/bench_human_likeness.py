@@ -27,27 +27,14 @@ from typing import Any
 
 import numpy as np
 
+from pcaimit.case_study import bundled_demo_folder, common_start, demonstration_primitives
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import COMPONENT_CUTOFF
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
 from pcaimit.human_likeness import HumanLikenessSummary, human_likeness
-from pcaimit.mocap.retarget_config import RetargetConfig
+from pcaimit.retargeting import RetargetConfig, retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import find_condition_sets, load_workspace
-
-try:  # another helper moves retargeting out of mocap
-    from pcaimit.retargeting import retarget_folder  # type: ignore[import-not-found,unused-ignore]
-except ImportError:
-    from pcaimit.mocap.retargeting import retarget_folder
-
-try:
-    from pcaimit.case_study import DEMOS_DIR, common_start, demonstration_primitives
-except ImportError:  # pragma: no cover - after the case_study package split
-    from pcaimit.case_study.run import (  # type: ignore[import-not-found,no-redef,unused-ignore]
-        DEMOS_DIR,
-        common_start,
-        demonstration_primitives,
-    )
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -117,7 +104,7 @@ def main() -> None:
         if args.retarget_smoothing is None
         else RetargetConfig(smoothing=args.retarget_smoothing)
     )
-    demos = retarget_folder(DEMOS_DIR / args.case, arm, config=rconfig)
+    demos = retarget_folder(bundled_demo_folder(args.case), arm, config=rconfig)
     prims = demonstration_primitives(demos, arm)
     dt = demos[0].dt
     D = np.stack([d.p for d in prims])

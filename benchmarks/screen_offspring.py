@@ -17,13 +17,12 @@ from functools import partial
 import numpy as np
 
 from benchmarks.bench_human_likeness import parse_overrides
-from pcaimit.case_study import DEMOS_DIR, common_start, demonstration_primitives
+from pcaimit.case_study import bundled_demo_folder, common_start, demonstration_primitives
 from pcaimit.evolution import EvolutionConfig, Population, evolve, make_offspring, offspring_tasks
 from pcaimit.evolution.offspring import offspring_problem
 from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import human_likeness
-from pcaimit.mocap.retarget_config import RetargetConfig
-from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.retargeting import RetargetConfig, retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import find_condition_sets, load_workspace
 
@@ -44,7 +43,7 @@ def main() -> None:
         if args.retarget_smoothing is None
         else RetargetConfig(smoothing=args.retarget_smoothing)
     )
-    demos = retarget_folder(DEMOS_DIR / args.case, arm, config=rconfig)
+    demos = retarget_folder(bundled_demo_folder(args.case), arm, config=rconfig)
     prims = demonstration_primitives(demos, arm)
     dt = demos[0].dt
     cs = find_condition_sets(load_workspace(args.case), arm)
