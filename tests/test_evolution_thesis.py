@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcaimit.evolution import EvolutionConfig, GenerationReport, make_offspring
+from pcaimit.evolution import EvolutionConfig, GenerationReport, Primitive, make_offspring
 from pcaimit.evolution.generation import termination_reason
 from pcaimit.evolution.offspring import OffspringTask
 from pcaimit.evolution.thesis_offspring import BoundaryLine, boundary_line, thesis_problem
@@ -131,3 +131,34 @@ def test_literal_termination_rule_stops_when_the_database_average_gets_worse():
     )
     cap = EvolutionConfig(method="thesis", max_generations=2)
     assert termination_reason(falling, cap) == "generation cap (2)"
+
+
+def test_thesis_method_runs_end_to_end_and_counts_the_fallback():
+    from pcaimit.evolution import evolve
+    from pcaimit.workspace import Workspace, find_condition_sets
+
+    arm = Arm.default()
+    start = arm.augmented(arm.rest_posture)
+    s = np.linspace(0, 1, N_STEPS)[:, None]
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    rng = np.random.default_rng(4)
+    demos = []
+    for i in range(6):
+        goal = np.array([0.3, -0.15, -0.25, -0.35]) + rng.uniform(-0.04, 0.04, 4) * [1, 1, 0, 1]
+        p = start + (goal - start) * mj + rng.normal(0, 0.01, 4) * np.sin(np.pi * s)
+        q = arm.ik(p)
+        demos.append(Primitive(p, q, arm.torque_cost(q, DT), "demonstration", 0, f"d{i}"))
+    cs = find_condition_sets(Workspace("tiny", (0.25, -0.2, -0.25), (0.35, -0.1, -0.25)), arm)
+    config = EvolutionConfig(method="thesis", max_generations=2, max_iterations=5)
+    result = evolve(tuple(demos), cs, config, arm, start=start, dt=DT)
+    first = result.reports[0]
+    from pcaimit.evolution import Population, offspring_tasks
+
+    tasks = offspring_tasks(Population(tuple(demos), (None,) * cs.n_reachable), cs, config, arm,
+                            start).tasks  # fmt: skip
+    expected = sum(
+        bool(thesis_problem(t, config).fallback) for t in tasks if t.index in first.offspring_costs
+    )
+    assert first.n_fallback == expected
+    assert expected > 0  # these smooth rest-to-rest parents give L Phi rank < 4
+    assert result.stop_reason.startswith(("generation cap", "generation 2"))
