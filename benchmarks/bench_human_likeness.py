@@ -23,6 +23,7 @@ import itertools
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,7 @@ from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import COMPONENT_CUTOFF
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
 from pcaimit.human_likeness import HumanLikenessSummary, human_likeness
+from pcaimit.human_likeness_figure import human_likeness_figure
 from pcaimit.retargeting import RetargetConfig, retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import find_condition_sets, load_workspace
@@ -83,6 +85,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="EvolutionConfig name=value")
     parser.add_argument("--targets", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--figure", type=Path, default=None, help="write the figure (PNG) here")
     parser.add_argument("--online-correction", default="linear", choices=["linear", "hermite"])
     parser.add_argument("--online-lam", type=float, default=1e-2, help="lam of Eq. 2.10 online")
     parser.add_argument(
@@ -113,6 +116,7 @@ def main() -> None:
     start = common_start(demos)
     t1 = time.perf_counter()
     lines: list[str] = []
+    summaries: list[HumanLikenessSummary] = []
 
     def on_generation(*args_: Any) -> None:
         # (population, report) today; (report, population) after the lead's evolve rework
@@ -121,6 +125,7 @@ def main() -> None:
         new = [s for s in pop.slots if s is not None and s.generation == rep.generation]
         P = np.stack([s.p for s in new]) if new else np.zeros((0, D.shape[1], 4))
         s = human_likeness(P, dt, demonstrations=D).summary()
+        summaries.append(s)
         torque = float(np.mean([s_.cost for s_ in new])) if new else float("nan")
         extra = f"torque_avg {rep.torque_avg:.2f}, tried {rep.tried}, accepted {rep.accepted}"
         fallback = getattr(rep, "n_fallback", None)
@@ -203,6 +208,13 @@ def main() -> None:
         "online torque median <= 0.9 x demos' mean": on_torque_median <= 0.9 * demo_torque,
         "torque_avg falls every generation": falls,
     }
+    if args.figure is not None:
+        label = f"{args.case}, {config.method}"
+        fig = human_likeness_figure(
+            {label: curve}, {label: summaries}, demonstrations={label: demo_s}, online={label: on}
+        )
+        fig.savefig(args.figure, format="png", dpi=100)
+        print(f"figure: {args.figure}")
     print("done-when: " + "; ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items()))
 
 

@@ -44,6 +44,7 @@ def human_likeness_figure(
         a :class:`matplotlib.figure.Figure`; save it with ``fig.savefig(...)``.
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     fig = Figure(figsize=(15, 3.2), layout="constrained")
     axes = fig.subplots(1, 1 + len(_PANELS))
@@ -63,5 +64,7 @@ def human_likeness_figure(
                 ax.axhline(getattr(online[label], field), color=colour, ls=":", lw=1)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("generation")
+    for ax in axes:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes[1].legend(fontsize=7, title="-- demos, .. online", title_fontsize=7)
     return fig
