@@ -21,6 +21,7 @@ package's one derivative helper (:mod:`pcaimit.derivative`).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -28,9 +29,11 @@ from scipy.signal import find_peaks
 
 from pcaimit.derivative import derivative
 from pcaimit.errors import ShapeError
-from pcaimit.evolution.population import Population
 from pcaimit.time_normalisation import resample
 from pcaimit.validation import check_positive
+
+if TYPE_CHECKING:  # the evolution imports this module
+    from pcaimit.evolution.population import Population
 
 __all__ = [
     "HumanLikeness",
