@@ -32,7 +32,7 @@ from pcaimit.case_study import bundled_demo_folder, common_start, demonstration_
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import COMPONENT_CUTOFF
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
-from pcaimit.human_likeness import HumanLikenessSummary, human_likeness
+from pcaimit.human_likeness import HumanLikenessSummary, human_likeness, wrist_speed
 from pcaimit.human_likeness_figure import human_likeness_figure
 from pcaimit.retargeting import RetargetConfig, retarget_folder
 from pcaimit.robot import Arm
@@ -177,13 +177,18 @@ def main() -> None:
     on = human_likeness(np.stack([m.p for m in ok]), dt, demonstrations=D).summary()
     on_torque = float(np.mean([m.torque_cost for m in ok]))
     on_torque_median = float(np.median([m.torque_cost for m in ok]))
+    # the "speed spike a few frames before the end": median over the motions of the
+    # largest speed in the last 10 frames (0.2 s) relative to the motion's peak speed
+    v_on = wrist_speed(np.stack([m.p for m in ok]), dt)
+    end_spike = float(np.median(v_on[:, -10:].max(axis=1) / v_on.max(axis=1)))
     t3 = time.perf_counter()
     print(
         row(
             "online motions, final database",
             on,
             on_torque,
-            f"feasible {len(ok)}/{len(motions)}, torque median {on_torque_median:.1f}",
+            f"feasible {len(ok)}/{len(motions)}, torque median {on_torque_median:.1f}, "
+            f"end spike {end_spike:.2f}",
         )
     )
     curve = [p.average_cost for p in result.history]

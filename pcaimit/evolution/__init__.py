@@ -4,7 +4,8 @@
 |---|---|
 | ``config`` | the settings of Sections 3.2-3.4 |
 | ``population`` | primitives, condition-set slots, survivor bookkeeping (3.2.1-3.2.4) |
-| ``offspring`` | optimisation-based generation of one offspring, Eq. 3.2-3.6 |
+| ``offspring`` | one offspring by optimisation, Eq. 3.2-3.6 (``method="pcaimit"``) |
+| ``thesis_offspring`` | Eq. 3.2-3.6 as written (``method="thesis"``) |
 | ``generation`` | one generation (3.3) and the termination rule (3.2.5) |
 """
 

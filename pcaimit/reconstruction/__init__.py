@@ -9,6 +9,7 @@
 | ``operators`` | Eq. 2.10-2.12 folded into one precomputed affine map |
 | ``lambda_selection`` | ``lam="auto"``: leave-one-out cross-validation |
 | ``motion_basis`` | :class:`MotionBasis`: ``fit``, ``generate``, ``replan`` (Eq. 2.13) |
+| ``lowpass`` | low-pass smoothing of components (beyond the thesis, issue 15) |
 """
 
 from pcaimit.reconstruction.curve_fitting import linear_correction
