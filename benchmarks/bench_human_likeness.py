@@ -31,6 +31,7 @@ import numpy as np
 from pcaimit.case_study import bundled_demo_folder, common_start, demonstration_primitives
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import COMPONENT_CUTOFF
+from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
 from pcaimit.human_likeness import HumanLikenessSummary, human_likeness, wrist_speed
 from pcaimit.human_likeness_figure import human_likeness_figure
@@ -86,8 +87,8 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--figure", type=Path, default=None, help="write the figure (PNG) here")
-    parser.add_argument("--online-correction", default="linear", choices=["linear", "hermite"])
     parser.add_argument("--online-lam", type=float, default=1e-2, help="lam of Eq. 2.10 online")
+    parser.add_argument("--online-components", type=int, default=3, help="components online")
     parser.add_argument(
         "--online-cutoff",
         type=float,
@@ -136,7 +137,7 @@ def main() -> None:
 
     print(
         f"case {args.case}, config {config.to_dict()}, online: lam {args.online_lam}, "
-        f"{args.online_correction} fitting, stored components {args.online_stored}, "
+        f"{args.online_components} of {args.online_stored} stored components, "
         f"low-pass {args.online_cutoff if args.online_cutoff is not None else 'default'}"
     )
     print(
@@ -167,12 +168,11 @@ def main() -> None:
         dt=dt,
         arm=arm,
         n_stored=args.online_stored,
+        online=OnlineSettings(n_components=args.online_components, lam=args.online_lam),
         component_cutoff=cutoff or None,
     )
     targets = random_targets(workspace, arm, args.targets)
-    motions = [
-        db.generate(x, lam=args.online_lam, correction=args.online_correction) for x in targets
-    ]
+    motions = [db.generate(x) for x in targets]
     ok = [m for m in motions if m.feasible]
     on = human_likeness(np.stack([m.p for m in ok]), dt, demonstrations=D).summary()
     on_torque = float(np.mean([m.torque_cost for m in ok]))
