@@ -41,3 +41,26 @@ def test_polynomials_up_to_degree_2_pass_unchanged():
 def test_invalid_cutoff_is_named():
     with pytest.raises(InvalidValueError, match="lowpass_operator: expected"):
         lowpass_operator(N, DT, 30.0)  # above Nyquist (25 Hz)
+
+
+def test_cluster_export_low_passes_the_members_deviations_not_the_mean():
+    from pcaimit.database.clusters import build_clusters
+    from pcaimit.workspace import Workspace
+
+    rng = np.random.default_rng(0)
+    s = np.linspace(0, 1, N)[:, None]
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    start = np.array([0.1, -0.2, -0.4, -0.3])
+    goals = np.array([0.3, -0.15, -0.25, -0.3]) + rng.uniform(-0.04, 0.04, (6, 4))
+    Y = np.array([start + (g - start) * mj for g in goals]) + rng.normal(0, 1e-3, (6, N, 4))
+    ws = Workspace("one", (0.2, -0.25, -0.35), (0.4, -0.05, -0.15))
+    raw = build_clusters(Y, ws, DT)
+    smooth = build_clusters(Y, ws, DT, component_cutoff=1.0)
+    assert len(raw) == len(smooth) > 0
+    for a, b in zip(raw, smooth, strict=True):
+        np.testing.assert_allclose(b.basis.mean, a.basis.mean, atol=1e-12)
+
+        def roughness(c):
+            return np.abs(np.diff(c.basis.components, 3, axis=-1)).mean()
+
+        assert roughness(b) < 0.1 * roughness(a)
