@@ -30,7 +30,6 @@ import numpy as np
 
 from pcaimit.case_study import bundled_demo_folder, common_start, demonstration_primitives
 from pcaimit.database import MotionDatabase
-from pcaimit.database.motion_database import COMPONENT_CUTOFF
 from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population, evolve
 from pcaimit.human_likeness import HumanLikenessSummary, human_likeness, wrist_speed
@@ -93,8 +92,8 @@ def main() -> None:
         "--online-cutoff",
         type=float,
         default=None,
-        help="low-pass of the stored components [Hz], 0 for none; default COMPONENT_CUTOFF "
-        "with method pcaimit, none with method thesis",
+        help="low-pass of the stored components [Hz] (MotionDatabase.from_primitives); "
+        "default none",
     )
     parser.add_argument(
         "--online-stored", type=int, default=5, help="components stored per cluster"
@@ -138,7 +137,7 @@ def main() -> None:
     print(
         f"case {args.case}, config {config.to_dict()}, online: lam {args.online_lam}, "
         f"{args.online_components} of {args.online_stored} stored components, "
-        f"low-pass {args.online_cutoff if args.online_cutoff is not None else 'default'}"
+        f"low-pass {args.online_cutoff or 'none'}"
     )
     print(
         "| motions | n | SPARC | speed peaks | peak/mean speed | log dimensionless jerk | "
@@ -159,8 +158,6 @@ def main() -> None:
     t2 = time.perf_counter()
     final = np.stack([p.p for p in result.population.primitives])
     cutoff = args.online_cutoff
-    if cutoff is None:
-        cutoff = COMPONENT_CUTOFF if config.method == "pcaimit" else 0.0
     db = MotionDatabase.from_primitives(
         final,
         workspace,

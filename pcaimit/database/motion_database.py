@@ -33,12 +33,7 @@ from pcaimit.robot.arm import Arm
 from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["COMPONENT_CUTOFF", "ClusterLookup", "Motion", "MotionDatabase"]
-
-#: Default low-pass of the stored cluster components in [Hz] (issue 15): shelf case, final
-#: database, 200 targets: 6 speed peaks and log dimensionless jerk 12.0 as fitted, 1 and 8.6
-#: at 1 Hz, against the demonstrations' 1 and 10.0.
-COMPONENT_CUTOFF = 1.0
+__all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
 
 
 class ClusterLookup(NamedTuple):
@@ -136,14 +131,18 @@ class MotionDatabase:
         metadata: dict[str, Any] | None = None,
         n_stored: int = 5,
         online: OnlineSettings | None = None,
-        component_cutoff: float | None = COMPONENT_CUTOFF,
+        component_cutoff: float | None = None,
     ) -> MotionDatabase:
         """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3).
 
         With ``online.prior == "gaussian"`` every cluster also gets its gaussian prior.
         ``component_cutoff`` [Hz] low-passes the members' deviations from their cluster's
-        mean before the fit (:func:`~pcaimit.database.clusters.build_clusters`); ``None``
-        for the thesis's database as fitted.
+        mean before the fit (:func:`~pcaimit.database.clusters.build_clusters`; beyond the
+        thesis). Default ``None``, the database as fitted: with 5 components used online
+        it took the shelf's online motions from 6 speed peaks to 1; with the 3 used now
+        (``OnlineSettings``) they have 1 either way, and 1 Hz costs torque (shelf median
+        56.8 -> 60.0) and feasibility (table 198 -> 193 of 200; issue 15,
+        ``benchmarks/bench_human_likeness.py --online-cutoff``).
         """
         settings = OnlineSettings() if online is None else online
         clusters = build_clusters(
