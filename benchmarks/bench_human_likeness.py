@@ -70,7 +70,7 @@ def random_targets(workspace: Any, arm: Arm, n: int, seed: int = 0) -> np.ndarra
 
 def row(name: str, s: HumanLikenessSummary, torque: float, extra: str = "") -> str:
     return (
-        f"| {name} | {s.n} | {s.sparc_median:.2f} | {s.speed_peaks_median:.0f} | "
+        f"| {name} | {s.n} | {s.sparc_median:.2f} | {s.speed_peaks_median:g} | "
         f"{s.peak_mean_speed_median:.2f} | {s.log_jerk_median:.1f} | {s.peak_speed_median:.3f} | "
         f"{s.rms_to_demo_median * 100:.1f} | {torque:.1f} | {extra} |"
     )

@@ -75,8 +75,8 @@ def main() -> None:
     f1 = np.mean([r.primitive.cost for r in ok])  # type: ignore[union-attr]
     evals = np.mean([r.n_evaluations for r in ok])
     print(
-        f"| {' '.join(args.set) or 'default'}, generation {args.generation} | {s0.sparc_median:.2f} / {s0.speed_peaks_median:.0f} / {s0.peak_mean_speed_median:.2f}"
-        f" | {s1.sparc_median:.2f} / {s1.speed_peaks_median:.0f} | {s1.log_jerk_median:.1f} | "
+        f"| {' '.join(args.set) or 'default'}, generation {args.generation} | {s0.sparc_median:.2f} / {s0.speed_peaks_median:g} / {s0.peak_mean_speed_median:.2f}"
+        f" | {s1.sparc_median:.2f} / {s1.speed_peaks_median:g} | {s1.log_jerk_median:.1f} | "
         f"{s1.peak_mean_speed_median:.2f} | {f0:.1f} -> {f1:.1f} | {len(ok)}/{len(res)} | "
         f"{evals:.0f} | {sum(bool(r.fallback) for r in ok)} |"
     )
