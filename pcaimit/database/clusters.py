@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.reconstruction import MotionBasis
+from pcaimit.reconstruction.lowpass import lowpass_operator
 from pcaimit.reconstruction.motion_basis import Prior
 from pcaimit.robot.arm import Arm
 from pcaimit.workspace.condition_sets import Q_E_GRID, nearest_on_circle
@@ -71,6 +72,7 @@ def build_clusters(
     *,
     n_stored: int = 5,
     min_members: int = 2,
+    component_cutoff: float | None = None,
     prior: Prior = "ridge",
 ) -> tuple[Cluster, ...]:
     """Cluster primitives by region and fit each cluster's basis.
@@ -84,6 +86,11 @@ def build_clusters(
         min_members: regions with fewer primitives get no cluster.
         prior: ``"gaussian"`` also fits each cluster's gaussian prior (hyperparameters
             by leave-one-out on start/goal positions and velocities, the online conditions).
+        component_cutoff: low-pass every member's deviation from the cluster mean at this
+            frequency in [Hz] before the fit
+            (:func:`pcaimit.reconstruction.lowpass.lowpass_operator`), so the stored
+            components (and a gaussian prior) hold no jitter; ``None`` to fit the
+            primitives as they are (beyond the thesis; issue 15).
 
     Returns:
         clusters in region order.
@@ -99,6 +106,11 @@ def build_clusters(
         if len(idx) < min_members:
             continue
         Y = trajectories[idx]
+        if component_cutoff is not None:  # mean + S (Y - mean): the mean stays as it is
+            mean = Y.mean(axis=0)
+            Y = mean + np.einsum(
+                "st,ntk->nsk", lowpass_operator(Y.shape[1], dt, component_cutoff), Y - mean
+            )
         basis = MotionBasis.fit(
             Y,
             dt=dt,

@@ -133,14 +133,27 @@ class MotionDatabase:
         metadata: dict[str, Any] | None = None,
         n_stored: int = 5,
         online: OnlineSettings | None = None,
+        component_cutoff: float | None = None,
     ) -> MotionDatabase:
         """Export evolved primitives ``(n, n_steps, 4)`` into clusters (Section 3.3).
 
         With ``online.prior == "gaussian"`` every cluster also gets its gaussian prior.
+        ``component_cutoff`` [Hz] low-passes the members' deviations from their cluster's
+        mean before the fit (:func:`~pcaimit.database.clusters.build_clusters`; beyond the
+        thesis). Default ``None``, the database as fitted: with 5 components used online
+        it took the shelf's online motions from 6 speed peaks to 1; with the 3 used now
+        (``OnlineSettings``) they have 1 either way, and 1 Hz costs torque (shelf median
+        56.8 -> 60.0) and feasibility (table 198 -> 193 of 200; issue 15,
+        ``benchmarks/bench_human_likeness.py --online-cutoff``).
         """
         settings = OnlineSettings() if online is None else online
         clusters = build_clusters(
-            trajectories, workspace, dt, n_stored=n_stored, prior=settings.prior
+            trajectories,
+            workspace,
+            dt,
+            n_stored=n_stored,
+            prior=settings.prior,
+            component_cutoff=component_cutoff,
         )
         return cls(clusters, workspace, start, dt, arm, metadata, online=settings)
 
