@@ -36,9 +36,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from pcaimit.errors import InvalidValueError, PcaimitError, UnreachableTargetError
+from pcaimit.errors import InvalidValueError, PcaimitError
 from pcaimit.evolution.config import EvolutionConfig
+from pcaimit.evolution.offspring_problem import OffspringProblem, OffspringTask
 from pcaimit.evolution.population import Primitive
+from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import peak_mean_speed, wrist_speed
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
 from pcaimit.reconstruction.curve_fitting import correction_operator
@@ -47,7 +49,6 @@ from pcaimit.reconstruction.operators import boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension
 from pcaimit.reconstruction.ridge_regression import ridge_gain
 from pcaimit.robot.arm import Arm
-from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
 
 __all__ = [
     "OffspringProblem",
@@ -59,25 +60,6 @@ __all__ = [
 
 #: Relative objective returned at trial points the inverse kinematics cannot reach.
 _PENALTY = 1e3
-
-
-@dataclass(frozen=True)
-class OffspringTask:
-    """Everything one offspring needs; independent of every other offspring.
-
-    Attributes:
-        index: the condition set.
-        target: ``[x, y, z, q_E]`` of the condition set, shape ``(4,)``.
-        start: the common start position, shape ``(4,)``.
-        parents: augmented trajectories of the parents, shape ``(n_parents, n_steps, 4)``.
-        generation: the generation being computed.
-    """
-
-    index: int
-    target: NDArray[np.float64]
-    start: NDArray[np.float64]
-    parents: NDArray[np.float64]
-    generation: int
 
 
 @dataclass(frozen=True)
@@ -116,58 +98,6 @@ def _reject(
     task: OffspringTask, reason: str, initial: float = float("nan"), n: int = 0
 ) -> OffspringResult:
     return OffspringResult(task.index, None, reason, initial, n)
-
-
-@dataclass(frozen=True)
-class OffspringProblem:
-    """The optimisation problem of Eq. 3.5 in normalised coefficients ``z`` in [-1, 1].
-
-    ``gamma = gamma0 + sigma * z`` (Eq. 3.6 becomes ``-1 <= z <= 1``);
-    ``p(z) = p_base + B gamma`` meets the boundary conditions exactly for every ``z``.
-
-    Attributes:
-        gamma0: ridge coefficients (Eq. 2.10), shape ``(n_dims, m)``.
-        sigma: bound half-widths, shape ``(n_dims, m)`` (0 for absent components).
-        B: ``dp/dgamma`` per dimension, shape ``(n_dims, n_steps, m)``.
-        p_base: ``p`` at ``gamma = 0``, shape ``(n_steps, n_dims)``.
-        z_start: where the optimiser starts, shape ``(n_dims * m,)``; ``None`` for 0.
-    """
-
-    gamma0: NDArray[np.float64]
-    sigma: NDArray[np.float64]
-    B: NDArray[np.float64]
-    p_base: NDArray[np.float64]
-    z_start: NDArray[np.float64] | None = None
-
-    @property
-    def free(self) -> NDArray[np.bool_]:
-        """Mask of the coefficients with non-zero bounds, flattened ``(n_dims * m,)``."""
-        return self.sigma.reshape(-1) > 0
-
-    def trajectory(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``p(z)`` of Eq. 3.2 with the Hermite fitting, shape ``(n_steps, n_dims)``."""
-        gamma = self.gamma0 + self.sigma * z.reshape(self.gamma0.shape)
-        return self.p_base + np.einsum("kti,ki->tk", self.B, gamma)
-
-    def cost_and_gradient(
-        self, z: NDArray[np.float64], arm: Arm, dt: float
-    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
-        """Torque cost (Eq. 3.4) of ``p(z)`` and its gradient ``df/dz``.
-
-        Returns:
-            ``(f, df/dz (n_dims * m,), p, q)``, or ``None`` when IK fails or the arm is
-            singular at some frame.
-        """
-        p = self.trajectory(z)
-        try:
-            q = arm.ik(p, arm.rest_posture)
-            jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)
-        except UnreachableTargetError:
-            return None
-        tc = arm.torque_cost_gradient(q, dt)
-        df_dp = np.einsum("tj,tjk->tk", tc.gradient, jinv)  # (n_steps, n_dims)
-        df_dgamma = np.einsum("tk,kti->ki", df_dp, self.B)
-        return tc.value, (df_dgamma * self.sigma).reshape(-1), p, q
 
 
 def offspring_problem(
@@ -245,8 +175,6 @@ def make_offspring(
     fallback: dict[int, str] = {}
     try:
         if config.method == "thesis":
-            from pcaimit.evolution.thesis_offspring import thesis_problem  # imports this module
-
             problem, fallback, _ = thesis_problem(task, config)
         else:
             problem = offspring_problem(task, config, dt=dt)

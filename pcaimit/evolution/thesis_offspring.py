@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.evolution.config import EvolutionConfig
-from pcaimit.evolution.offspring import OffspringProblem, OffspringTask
+from pcaimit.evolution.offspring_problem import OffspringProblem, OffspringTask
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
 from pcaimit.reconstruction.curve_fitting import correction_operator
 from pcaimit.reconstruction.operators import boundary_matrix
