@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from prefect import flow
 from prefect.context import FlowRunContext
 from prefect.futures import PrefectFuture
@@ -35,6 +36,7 @@ from pcaimit.case_study import (
     write_case_outputs,
 )
 from pcaimit.evolution import GenerationReport, Population
+from pcaimit.human_likeness import generation_summary
 from pcaimit.workspace import load_workspace
 
 from .config import PipelineConfig
@@ -168,9 +170,14 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             offspring_task, states, lambda t: f"offspring-{t.generation}-cs{t.index}", options=opts
         )
 
+        demonstrations = np.stack([d.p for d in demos])
+
         def on_generation(report: GenerationReport, population: Population) -> None:
             if tracker is not None:
-                tracker.log_generation(report)
+                human = generation_summary(
+                    population, report.generation, setup.dt, demonstrations=demonstrations
+                )
+                tracker.log_generation(report, human)
             observer.generation(report, offspring_map.last_cached)
 
         evolution = evolve_case(

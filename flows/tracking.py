@@ -24,6 +24,7 @@ from mlflow.entities import Metric, Param, RunTag
 from mlflow.tracking import MlflowClient
 
 from pcaimit.evolution import GenerationReport, Population
+from pcaimit.human_likeness import HumanLikenessSummary
 from pcaimit.robot import Arm
 
 from .cache_keys import code_version
@@ -110,6 +111,7 @@ class RunTracker:
         )
         params = {
             "case": config.name,
+            "method": ev.method,
             "lam": ev.lam,
             "radius": ev.radius,
             "sigma_position": ev.sigma_position,
@@ -152,20 +154,25 @@ class RunTracker:
             0,
         )
 
-    def log_generation(self, report: GenerationReport) -> None:
+    def log_generation(
+        self, report: GenerationReport, human_likeness: HumanLikenessSummary | None = None
+    ) -> None:
         """``torque_avg`` (Fig. 4.3), ``n_primitives``, ``offspring_accepted``, ``coverage``,
-        ``offspring_tried``, ``waiting``, at step = generation."""
-        self._metrics(
-            {
-                "torque_avg": report.torque_avg,
-                "n_primitives": report.n_primitives,
-                "offspring_accepted": report.accepted,
-                "offspring_tried": report.tried,
-                "coverage": report.coverage,
-                "waiting": report.waiting,
-            },
-            report.generation,
-        )
+        ``offspring_tried``, ``waiting``, ``n_fallback`` and, when the generation kept
+        offspring, their human-likeness medians (``sparc_median``, ``log_jerk_median``,
+        ``speed_peaks_median``, ``peak_mean_speed_median``, ...), at step = generation."""
+        values = {
+            "torque_avg": report.torque_avg,
+            "n_primitives": report.n_primitives,
+            "offspring_accepted": report.accepted,
+            "offspring_tried": report.tried,
+            "coverage": report.coverage,
+            "waiting": report.waiting,
+            "n_fallback": report.n_fallback,
+        }
+        if human_likeness is not None and human_likeness.n > 0:
+            values |= {k: v for k, v in human_likeness.to_dict().items() if k != "n" and v == v}
+        self._metrics(values, report.generation)
 
     def finish(
         self,
@@ -189,6 +196,16 @@ class RunTracker:
             "online_feasible_final": outputs.online_check.feasible_final,
             "online_n_targets": outputs.online_check.n_targets,
             "online_max_endpoint_error": outputs.online_check.max_endpoint_error,
+            **{
+                f"online_{k}": v
+                for k, v in outputs.online_check.human_likeness.to_dict().items()
+                if k != "n" and v == v
+            },
+            **{
+                f"demonstrations_{k}": v
+                for k, v in result.demonstrations_human_likeness().to_dict().items()
+                if k != "n" and v == v
+            },
             "tasks_cached": sum(s == "Cached" for s in states.values()),
             "tasks_total": len(states),
         }

@@ -43,6 +43,7 @@ def test_outputs_are_written_and_the_database_loads(table, tmp_path):
         "fig4_3_torque.png",
         "fig4_primitives.png",
         "fig4_generated.png",
+        "fig4_3_human_likeness.png",
         "report.json",
     } <= names
     db = MotionDatabase.load(tmp_path / "database.npz")
@@ -54,5 +55,15 @@ def test_outputs_are_written_and_the_database_loads(table, tmp_path):
     assert check["max_endpoint_error"] < 1e-9
     assert outputs.online_check.n_targets == 20
     assert outputs.online_check.feasible_final == check["feasible_final"]
+    # human-likeness beside every torque number: demonstrations, each generation, online
+    demos = report["demonstrations_human_likeness"]
+    assert demos["n"] == 16 and -3.0 < demos["sparc_median"] < -1.0
+    per_generation = [g["human_likeness"] for g in report["generations"]]
+    assert len(per_generation) == len(table.evolution.reports)
+    assert all(
+        h["n"] == r.accepted for h, r in zip(per_generation, table.evolution.reports, strict=True)
+    )
+    online = check["human_likeness"]
+    assert online["n"] == check["feasible_final"] and online["speed_peaks_median"] >= 1
     text = chapter4_table([table])
     assert "demonstrations (table)" in text and "| 16     | 16" in text

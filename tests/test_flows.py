@@ -154,7 +154,8 @@ def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     assert client.get_experiment(run.info.experiment_id).name == "pcaimit-table"
     assert client.get_experiment(run.info.experiment_id).artifact_location.startswith("file://")
     p = run.data.params
-    assert p["case"] == "table" and float(p["lam"]) == TINY.lam and p["components"] == "4"
+    assert p["case"] == "table" and float(p["lam"]) == TINY.lam
+    assert p["components"] == str(TINY.n_components)
     assert p["robot"] == Arm.default().name and "+" in p["code_version"]
     assert p["task_runner"] == "ThreadPoolTaskRunner"
     history = client.get_metric_history(first.run_id, "torque_avg")
@@ -162,6 +163,13 @@ def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     curve = first.case.torque_curve
     assert [s for s, _ in steps] == list(range(len(curve)))
     assert np.allclose([v for _, v in steps], curve, rtol=0, atol=0)
+    sparc = client.get_metric_history(first.run_id, "sparc_median")
+    expected = [h.sparc_median for h in first.case.human_likeness_per_generation()]
+    assert [m.value for m in sorted(sparc, key=lambda m: m.step)] == expected
+    assert all(m.timestamp > 1e12 for m in sparc)  # real timestamps [ms], not 1970
+    assert "online_sparc_median" in run.data.metrics
+    assert "demonstrations_sparc_median" in run.data.metrics
+    assert p["method"] == "pcaimit"
     accepted = client.get_metric_history(first.run_id, "offspring_accepted")
     assert [m.value for m in sorted(accepted, key=lambda m: m.step)][1:] == [
         r.accepted for r in first.case.evolution.reports

@@ -45,6 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--task-runner", choices=["threads", "processes", "dask"], default="threads")
     run.add_argument("--workers", type=int, help="threads / processes / local Dask workers")
     run.add_argument("--dask-address", help="scheduler of a Dask cluster, tcp://host:8786")
+    run.add_argument(
+        "--method",
+        choices=["pcaimit", "thesis"],
+        default="pcaimit",
+        help="evolution: pcaimit's (human-like, measured) or Eq. 3.2-3.6 as the thesis writes them",
+    )
     run.add_argument("--max-generations", type=int)
     run.add_argument("--max-iterations", type=int, help="optimiser iterations per offspring")
     run.add_argument("--lam", type=float, help="ridge parameter of Eq. 2.10")

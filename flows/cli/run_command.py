@@ -12,7 +12,6 @@ import importlib.util
 import json
 import logging
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +71,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
         }.items()
         if v is not None
     }
-    evolution = replace(EvolutionConfig(), **changes)
+    evolution = EvolutionConfig(method=args.method, **changes)
     online = OnlineSettings(n_components=args.online_components, prior=args.online_prior)
     robot = RobotSpec()
     if args.robot is not None:

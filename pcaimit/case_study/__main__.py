@@ -46,8 +46,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--workers", type=int, default=2, help="processes for the offspring (1: none)"
     )
     parser.add_argument("--max-generations", type=int, default=EvolutionConfig().max_generations)
+    parser.add_argument(
+        "--method", choices=["pcaimit", "thesis"], default="pcaimit", help="see EvolutionConfig"
+    )
     args = parser.parse_args(argv)
-    config = EvolutionConfig(max_generations=args.max_generations)
+    config = EvolutionConfig(method=args.method, max_generations=args.max_generations)
     results = []
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from pcaimit.case_study.result import CaseStudyResult
 from pcaimit.database import MotionDatabase
+from pcaimit.human_likeness import HumanLikenessSummary, human_likeness
 
 __all__ = ["OnlineCheck", "online_check", "random_targets"]
 
@@ -29,6 +30,8 @@ class OnlineCheck:
         max_endpoint_error: largest wrist error at the end over feasible motions, [m].
         torque_final, torque_gen1: median torque cost over targets feasible in both, [N^2 m^2 s].
         median_ms: median time of one target-to-joint-trajectory generation (no cost), [ms].
+        human_likeness: medians of the human-likeness measures over the feasible motions of
+            the final database (compare with the demonstrations').
     """
 
     n_targets: int
@@ -38,6 +41,7 @@ class OnlineCheck:
     torque_final: float
     torque_gen1: float
     median_ms: float
+    human_likeness: HumanLikenessSummary
 
 
 def random_targets(
@@ -75,6 +79,7 @@ def online_check(result: CaseStudyResult, n: int = 200, seed: int = 0) -> Online
     err = 0.0
     both: list[tuple[float, float]] = []
     times = []
+    feasible_paths = []
     for x in targets:
         t0 = time.perf_counter()
         db.generate(x, with_cost=False)
@@ -83,6 +88,7 @@ def online_check(result: CaseStudyResult, n: int = 200, seed: int = 0) -> Online
         m1 = db1.generate(x)
         if mf.feasible:
             feas_f += 1
+            feasible_paths.append(mf.p)
             w = db.arm.augmented(mf.q[-1])[:3]
             err = max(err, float(np.linalg.norm(w - x)))
         feas_1 += m1.feasible
@@ -97,4 +103,9 @@ def online_check(result: CaseStudyResult, n: int = 200, seed: int = 0) -> Online
         torque_final=float(np.median(arr[:, 0])),
         torque_gen1=float(np.median(arr[:, 1])),
         median_ms=float(np.median(times) * 1e3),
+        human_likeness=human_likeness(
+            np.stack(feasible_paths) if feasible_paths else np.empty((0, db.n_steps, 4)),
+            db.dt,
+            demonstrations=result.demonstration_trajectories,
+        ).summary(),
     )

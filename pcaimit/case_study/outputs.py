@@ -18,7 +18,13 @@ from numpy.typing import NDArray
 from pcaimit.atomic_write import atomic_write_bytes
 from pcaimit.case_study.online_check import OnlineCheck, online_check, random_targets
 from pcaimit.case_study.result import CaseStudyResult
-from pcaimit.figures import plot_generated_motions, plot_primitives_by_generation, plot_torque_curve
+from pcaimit.figures import (
+    plot_generated_motions,
+    plot_primitives_by_generation,
+    plot_torque_curve,
+    save_figure,
+)
+from pcaimit.human_likeness_figure import human_likeness_figure
 
 __all__ = ["CaseOutputs", "case_report", "write_case_outputs"]
 
@@ -56,18 +62,22 @@ def _snapshots(result: CaseStudyResult) -> list[tuple[int, NDArray[np.float64], 
 
 
 def case_report(result: CaseStudyResult, check: OnlineCheck) -> dict[str, Any]:
-    """The content of ``report.json``: per-generation numbers, stop reason, stage times and
-    the online check (JSON types only)."""
+    """The content of ``report.json``: per-generation numbers (torque, counts, the
+    human-likeness medians of the generation's offspring), stop reason, stage times, the
+    demonstrations' human-likeness and the online check (JSON types only)."""
+    per_generation = result.human_likeness_per_generation()
     return {
         "case": result.case,
+        "method": result.database.metadata.get("config", {}).get("method"),
         "stop_reason": result.evolution.stop_reason,
         "torque_curve": result.torque_curve,
         "torque_curve_like_for_like": result.torque_curve_like_for_like,
         "generations": [
             {k: v for k, v in asdict(r).items() if k not in ("rejected", "offspring_costs")}
-            | {"n_rejected": len(r.rejected)}
-            for r in result.evolution.reports
+            | {"n_rejected": len(r.rejected), "human_likeness": h.to_dict()}
+            for r, h in zip(result.evolution.reports, per_generation, strict=True)
         ],
+        "demonstrations_human_likeness": result.demonstrations_human_likeness().to_dict(),
         "seconds": result.seconds,
         "online_check": asdict(check),
     }
@@ -108,6 +118,14 @@ def write_case_outputs(
         ],
     }
     written.append(plot_torque_curve(curves, out_dir / "fig4_3_torque.png"))
+    check = online_check(result, n=n_check)
+    figure = human_likeness_figure(
+        {result.case: result.torque_curve},
+        {result.case: result.human_likeness_per_generation()},
+        demonstrations={result.case: result.demonstrations_human_likeness()},
+        online={result.case: check.human_likeness},
+    )
+    written.append(save_figure(figure, out_dir / "fig4_3_human_likeness.png"))
     db = result.database
     motions = []
     for x in random_targets(result, 2, np.random.default_rng(1)):
@@ -126,7 +144,6 @@ def write_case_outputs(
     written.append(
         plot_generated_motions(motions, result.workspace, out_dir / "fig4_generated.png")
     )
-    check = online_check(result, n=n_check)
     report = case_report(result, check)
     path = out_dir / "report.json"
     atomic_write_bytes(path, json.dumps(report, indent=2).encode())

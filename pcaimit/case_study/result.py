@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from pcaimit.case_study.demonstrations import common_start
 from pcaimit.database import MotionDatabase
 from pcaimit.evolution import EvolutionResult, Primitive
+from pcaimit.human_likeness import HumanLikenessSummary, generation_summary, human_likeness
 from pcaimit.retargeting import RetargetedDemo
 from pcaimit.workspace import ConditionSets
 from pcaimit.workspace.regions import Workspace
@@ -93,3 +94,23 @@ class CaseStudyResult:
             costs += [pop.slots[j].cost for j in keep]  # type: ignore[union-attr]
             out.append(float(np.mean(costs)))
         return out
+
+    @property
+    def demonstration_trajectories(self) -> NDArray[np.float64]:
+        """The demonstrations' augmented trajectories, shape ``(n_demos, n_steps, 4)``."""
+        return np.stack([d.p for d in self.demos])
+
+    def demonstrations_human_likeness(self) -> HumanLikenessSummary:
+        """Medians of the human-likeness measures over the demonstrations (the reference)."""
+        D = self.demonstration_trajectories
+        return human_likeness(D, self.demos[0].dt, demonstrations=D).summary()
+
+    def human_likeness_per_generation(self) -> list[HumanLikenessSummary]:
+        """Medians over the offspring each kept generation put into the database,
+        generation 1 first (:func:`pcaimit.human_likeness.generation_summary`)."""
+        D = self.demonstration_trajectories
+        dt = self.demos[0].dt
+        return [
+            generation_summary(pop, pop.generation, dt, demonstrations=D)
+            for pop in self.evolution.history[1:]
+        ]

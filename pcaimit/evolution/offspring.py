@@ -44,7 +44,7 @@ from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import peak_mean_speed, wrist_speed
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
 from pcaimit.reconstruction.curve_fitting import correction_operator
-from pcaimit.reconstruction.lowpass import lowpass_operator
+from pcaimit.reconstruction.lowpass import lowpass_operator, smooth_along_time
 from pcaimit.reconstruction.operators import boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension
 from pcaimit.reconstruction.ridge_regression import ridge_gain
@@ -121,7 +121,7 @@ def offspring_problem(
     if config.start_cutoff is not None:
         if dt is None:
             raise InvalidValueError("dt: needed with EvolutionConfig.start_cutoff")
-        C = C @ lowpass_operator(n_steps, dt, config.start_cutoff)  # S is symmetric
+        C = smooth_along_time(lowpass_operator(n_steps, dt, config.start_cutoff), C, axis=2)
     L = boundary_functional(n_steps)
     K = correction_operator("hermite", n_steps)
     b = np.stack([task.start, task.target, np.zeros(n_dims), np.zeros(n_dims)], axis=1)
@@ -136,7 +136,7 @@ def offspring_problem(
         # of the components: p = p(gamma0) + B_s (gamma - gamma0), L @ B_s = 0
         if dt is None:
             raise InvalidValueError("dt: needed with EvolutionConfig.component_cutoff")
-        CS = lowpass_operator(n_steps, dt, config.component_cutoff) @ CT
+        CS = smooth_along_time(lowpass_operator(n_steps, dt, config.component_cutoff), CT, axis=1)
         BS = CS - K @ (L @ CS)
         p_base = p_base + np.einsum("kti,ki->tk", B - BS, gamma0)
         B = BS

@@ -28,16 +28,55 @@ from numpy.typing import NDArray
 
 from pcaimit.errors import InvalidValueError
 
-__all__ = ["lowpass_operator"]
+__all__ = ["lowpass_operator", "smooth_along_time"]
+
+
+def _banded_spd_inverse(A: NDArray[np.float64], bandwidth: int) -> NDArray[np.float64]:
+    """Inverse of a symmetric positive-definite banded matrix by banded Cholesky.
+
+    Written with element-wise numpy only (no BLAS or LAPACK call), so the result is the
+    same bit for bit whatever the number of BLAS threads: the evolution's results must not
+    depend on the machine's thread settings (a process-pool or Dask worker runs BLAS
+    single-threaded, the main process does not).
+    """
+    n = A.shape[0]
+    R = np.zeros_like(A)  # A = R^T R, R upper triangular with the same bandwidth
+    for j in range(n):
+        lo = max(0, j - bandwidth)
+        for i in range(lo, j + 1):
+            k0 = max(0, j - bandwidth)
+            acc = A[i, j] - float(np.sum(R[k0:i, i] * R[k0:i, j]))
+            R[i, j] = np.sqrt(acc) if i == j else acc / R[i, i]
+    # solve R^T Y = I (forward), then R X = Y (backward), every right-hand side at once
+    Y = np.eye(n)
+    for k in range(n):
+        lo = max(0, k - bandwidth)
+        Y[k] = (Y[k] - np.sum(R[lo:k, k, None] * Y[lo:k], axis=0)) / R[k, k]
+    X = Y
+    for k in range(n - 1, -1, -1):
+        hi = min(n, k + bandwidth + 1)
+        X[k] = (X[k] - np.sum(R[k, k + 1 : hi, None] * X[k + 1 : hi], axis=0)) / R[k, k]
+    return X
 
 
 @lru_cache(maxsize=32)
 def _operator(n_steps: int, mu: float) -> NDArray[np.float64]:
     d3 = np.diff(np.eye(n_steps), 3, axis=0)
-    S = np.linalg.inv(np.eye(n_steps) + mu * (d3.T @ d3))
+    A = np.eye(n_steps) + mu * np.einsum("ki,kj->ij", d3, d3)  # I + mu D3^T D3, bandwidth 3
+    S = _banded_spd_inverse(A, 3)
     S = 0.5 * (S + S.T)
     S.setflags(write=False)
     return S
+
+
+def smooth_along_time(
+    S: NDArray[np.float64], y: NDArray[np.float64], axis: int
+) -> NDArray[np.float64]:
+    """``S`` applied along ``axis`` of ``y`` (time), element-wise sums only (no BLAS), so the
+    result does not depend on the number of BLAS threads."""
+    moved = np.moveaxis(y, axis, 0)
+    out = np.einsum("st,t...->s...", S, moved)
+    return np.moveaxis(out, 0, axis)
 
 
 def lowpass_operator(n_steps: int, dt: float, cutoff: float) -> NDArray[np.float64]:
