@@ -214,8 +214,9 @@ def test_structure_errors() -> None:
             DEFAULT_URDF, joints=HRP2_JOINTS, shoulder="elbow", elbow="elbow", wrist="wrist"
         )
     assert str(info.value) == (
-        "shoulder frame is 0.25 m from the axis of joint 'r_shoulder_pitch'; the geometric IK "
-        "needs the three shoulder axes to intersect at the shoulder frame"
+        "shoulder frame is 0.25 m from the axis of joint 'r_shoulder_pitch', more than half the "
+        "upper arm (0 m from the shoulder frame to the elbow frame); put the shoulder frame at "
+        "the shoulder (on or near the three shoulder axes)"
     )
     swapped = list(HRP2_JOINTS)
     swapped[0], swapped[1] = swapped[1], swapped[0]

@@ -1,9 +1,13 @@
-"""The 7-DOF robot arm: augmented position, geometric IK, inverse dynamics, torque cost.
+"""The 7-DOF robot arm: augmented position, inverse kinematics, inverse dynamics, torque cost.
 
-Frames and units: the **arm base frame** has its origin at the shoulder centre (where the
-three shoulder axes intersect) and the axes of the model's world frame, which for the
-bundled HRP-2-like arm are the torso's: x forward, y left, z up. Positions are in [m],
-angles in [rad], torques in [N m], time in [s].
+Frames and units: the **arm base frame** has its origin at the shoulder frame (at ``q = 0``;
+for an arm with a spherical shoulder, where the three shoulder axes intersect) and the axes
+of the model's world frame, which for the bundled arms are the torso's: x forward, y left,
+z up. Positions are in [m], angles in [rad], torques in [N m], time in [s].
+
+Inverse kinematics: the closed form of Appendix B
+(:mod:`pcaimit.robot.inverse_kinematics`) where the shoulder axes meet at the shoulder
+frame, else the numeric IK of :mod:`pcaimit.robot.numeric_ik` (:attr:`Arm.ik_method`).
 
 An :class:`Arm` keeps one Pinocchio ``Data`` buffer per thread, so one ``Arm`` may be shared by
 the threads of an executor.
@@ -16,7 +20,7 @@ import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -24,11 +28,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
-from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.augmented_position import augmented_position
+from pcaimit.robot.bundled_arms import bundled_arm
 from pcaimit.robot.inverse_dynamics import joint_torques
-from pcaimit.robot.inverse_kinematics import GeometricIK, IKSolution, Reach
+from pcaimit.robot.inverse_kinematics import (
+    ON_AXIS_TOL,
+    GeometricIK,
+    IKSolution,
+    Reach,
+    shoulder_offset,
+)
 from pcaimit.robot.kinematics import ChainGeometry
-from pcaimit.robot.rotations import cross
+from pcaimit.robot.numeric_ik import NumericIK
 from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
 from pcaimit.robot.unreachable import unreachable_error
 from pcaimit.robot.urdf_loading import N_ARM_JOINTS, load_arm_model
@@ -39,17 +50,9 @@ __all__ = ["DEFAULT_URDF", "HRP2_JOINTS", "HRP2_REST_POSTURE", "Arm", "ArmPoints
 #: The bundled HRP-2-like right arm (``<repo>/data/robots/``).
 DEFAULT_URDF = bundled_path("robots", "hrp2_right_arm.urdf")
 #: Its joints: shoulder pitch, roll, yaw; elbow pitch; wrist yaw, pitch, roll.
-HRP2_JOINTS = (
-    "r_shoulder_pitch",
-    "r_shoulder_roll",
-    "r_shoulder_yaw",
-    "r_elbow_pitch",
-    "r_wrist_yaw",
-    "r_wrist_pitch",
-    "r_wrist_roll",
-)
+HRP2_JOINTS = bundled_arm("hrp2").joints
 #: Rest posture [rad]: arm hanging beside the body, elbow bent 25 deg forward, wrist at 0.
-HRP2_REST_POSTURE = (0.0, 0.0, 0.0, float(np.deg2rad(-25.0)), 0.0, 0.0, 0.0)
+HRP2_REST_POSTURE = bundled_arm("hrp2").rest_posture
 _POINTS = ("shoulder", "elbow", "wrist", "thumb", "pinky")
 
 
@@ -114,9 +117,24 @@ class Arm:
         for arr in (self._lower, self._upper, self._rest):
             arr.setflags(write=False)
         self._geometry = ChainGeometry.from_model(model, self._frame_ids)
-        self._ik = GeometricIK.build(
-            self._geometry, self._lower, self._upper, rest[4:], self._joint_names
-        )
+        self._ik: GeometricIK | NumericIK
+        offset, axis = shoulder_offset(self._geometry)
+        upper_arm = float(np.linalg.norm(self._geometry.points["elbow"]))
+        if offset > 0.5 * upper_arm:
+            raise InvalidValueError(
+                f"shoulder frame is {offset:.3g} m from the axis of joint "
+                f"{self._joint_names[axis]!r}, more than half the upper arm "
+                f"({upper_arm:.3g} m from the shoulder frame to the elbow frame); put the "
+                "shoulder frame at the shoulder (on or near the three shoulder axes)"
+            )
+        if offset <= ON_AXIS_TOL:
+            self._ik = GeometricIK.build(
+                self._geometry, self._lower, self._upper, rest[4:], self._joint_names
+            )
+        else:  # offset shoulder: the closed form does not apply
+            self._ik = NumericIK.build(
+                self._geometry, self._lower, self._upper, rest[4:], self._joint_names
+            )
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle by the constructor arguments (for process pools and Dask workers)."""
@@ -158,15 +176,27 @@ class Arm:
     @classmethod
     def default(cls) -> Arm:
         """The bundled 7-DOF right arm modelled on HRP-2 (``data/robots/``)."""
+        return cls.bundled("hrp2")
+
+    @classmethod
+    def bundled(cls, name: str) -> Arm:
+        """A bundled arm by name (:func:`pcaimit.robot.bundled_arms`: ``hrp2``, ``panda``).
+
+        Its URDF has the frames ``shoulder``, ``elbow``, ``wrist``, ``thumb``, ``pinky``.
+
+        Raises:
+            NameNotFoundError: ``name`` is not a bundled arm (lists the valid names).
+        """
+        entry = bundled_arm(name)
         return cls.from_urdf(
-            DEFAULT_URDF,
-            joints=HRP2_JOINTS,
+            entry.path,
+            joints=entry.joints,
             shoulder="shoulder",
             elbow="elbow",
             wrist="wrist",
             thumb="thumb",
             pinky="pinky",
-            rest_posture=HRP2_REST_POSTURE,
+            rest_posture=entry.rest_posture,
         )
 
     @classmethod
@@ -244,6 +274,15 @@ class Arm:
         return self._ik.reach
 
     @property
+    def ik_method(self) -> Literal["analytic", "numeric"]:
+        """Which IK :meth:`ik` uses: the closed form (Appendix B) or the numeric one."""
+        return "analytic" if isinstance(self._ik, GeometricIK) else "numeric"
+
+    def frame_id(self, point: str) -> int:
+        """Pinocchio frame id in :attr:`model` of a named point (:attr:`point_names`)."""
+        return self._point_id(point)
+
+    @property
     def point_names(self) -> tuple[str, ...]:
         """Names of the points :meth:`position` accepts."""
         return tuple(p for p in _POINTS if p in self._frame_ids)
@@ -293,17 +332,7 @@ class Arm:
         return self._geometry
 
     def _augmented(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        geometry = self._geometry
-        n_joints = max(geometry.parents[p] for p in ("elbow", "wrist")) + 1
-        pose = geometry.pose(q, max(n_joints, 4))
-        s = geometry.position(pose, "shoulder")
-        e = geometry.position(pose, "elbow")
-        w = geometry.position(pose, "wrist")
-        n = w - s
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
-        bend = self._ik.bend_sign * cross(geometry.world_axis(pose, 3), n)
-        q_e = elbow_elevation(s, e, w, bend_direction=bend)
-        return np.concatenate([w, q_e[..., None]], axis=-1)
+        return augmented_position(self._geometry, q, self._ik.bend_sign)
 
     def augmented(self, q: ArrayLike) -> NDArray[np.float64]:
         """Augmented position ``p = [x, y, z, q_E]`` (Eq. 2.4) of joint angles.
@@ -366,7 +395,7 @@ class Arm:
     def ik(
         self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
     ) -> NDArray[np.float64]:
-        """Geometric inverse kinematics (Appendix B) of augmented positions.
+        """Inverse kinematics of augmented positions (Appendix B, or numeric: :attr:`ik_method`).
 
         Args:
             p: ``[x, y, z, q_E]``, shape ``(..., 4)`` in [m] and [rad]; with two or more

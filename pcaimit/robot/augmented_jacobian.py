@@ -21,11 +21,17 @@ from numpy.typing import NDArray
 
 from pcaimit.errors import UnreachableTargetError
 from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.kinematics import ChainGeometry, ChainPose
 
 if TYPE_CHECKING:
     from pcaimit.robot.arm import Arm
 
-__all__ = ["augmented_jacobian", "inverse_augmented_jacobian"]
+__all__ = [
+    "augmented_jacobian",
+    "chain_augmented_jacobian",
+    "inverse_augmented_jacobian",
+    "jacobian_at_pose",
+]
 
 
 def augmented_jacobian(
@@ -41,20 +47,58 @@ def augmented_jacobian(
     Returns:
         rows ``x, y, z`` in [m/rad], row ``q_E`` dimensionless.
     """
-    q = np.asarray(q, dtype=np.float64)
-    geo = arm.geometry
+    return chain_augmented_jacobian(arm.geometry, np.asarray(q, dtype=np.float64), step=step)
+
+
+def chain_augmented_jacobian(
+    geo: ChainGeometry, q: NDArray[np.float64], *, step: float = 1e-7
+) -> NDArray[np.float64]:
+    """:func:`augmented_jacobian` from the chain's screw axes, shape ``(..., 4, 7)``.
+
+    A shoulder point carried by a joint (an offset shoulder) moves too: since ``q_E``
+    depends on ``e - s`` and ``w - s`` only, ``dq_E/ds = -(dq_E/de + dq_E/dw)``.
+
+    Args:
+        geo: the arm's chain.
+        q: joint angles, shape ``(..., 7)`` in [rad] (arm not straight).
+        step: finite-difference step in [m] for the gradient of ``q_E``.
+    """
     pose = geo.pose(q, max(max(geo.parents[r] for r in ("elbow", "wrist")) + 1, 4))
     shoulder = geo.position(pose, "shoulder")
     elbow = geo.position(pose, "elbow")
     wrist = geo.position(pose, "wrist")
+    return jacobian_at_pose(geo, pose, shoulder, elbow, wrist, step=step)
+
+
+def jacobian_at_pose(
+    geo: ChainGeometry,
+    pose: ChainPose,
+    shoulder: NDArray[np.float64],
+    elbow: NDArray[np.float64],
+    wrist: NDArray[np.float64],
+    *,
+    step: float = 1e-7,
+) -> NDArray[np.float64]:
+    """:func:`chain_augmented_jacobian` at a computed pose and points, ``(..., 4, n_joints)``.
+
+    Args:
+        geo: the arm's chain.
+        pose: :meth:`ChainGeometry.pose` of the postures.
+        shoulder, elbow, wrist: the points at the postures, each ``(..., 3)`` in [m].
+        step: finite-difference step in [m] for the gradient of ``q_E``.
+    """
+    q_shape = (*pose.translations.shape[:-2], len(geo.axes))
     J_w = geo.point_jacobian(pose, "wrist", wrist)
     J_e = geo.point_jacobian(pose, "elbow", elbow)
     grad_e, grad_w = _elevation_gradient(shoulder, elbow, wrist, step)
-    out = np.empty((*q.shape[:-1], 4, q.shape[-1]))
+    out = np.empty((*q_shape[:-1], 4, q_shape[-1]))
     out[..., :3, :] = J_w
     out[..., 3, :] = np.einsum("...i,...ij->...j", grad_e, J_e) + np.einsum(
         "...i,...ij->...j", grad_w, J_w
     )
+    if geo.parents["shoulder"] >= 0:
+        J_s = geo.point_jacobian(pose, "shoulder", shoulder)
+        out[..., 3, :] -= np.einsum("...i,...ij->...j", grad_e + grad_w, J_s)
     return out
 
 

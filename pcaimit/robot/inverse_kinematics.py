@@ -35,9 +35,19 @@ from pcaimit.robot.elbow_elevation import STRAIGHT_TOL, VERTICAL_TOL
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import axis_angle_matrix
 
-__all__ = ["JOINT_LIMIT", "OK", "TOO_CLOSE", "TOO_FAR", "GeometricIK", "IKSolution", "Reach"]
+__all__ = [
+    "JOINT_LIMIT",
+    "NOT_CONVERGED",
+    "OK",
+    "TOO_CLOSE",
+    "TOO_FAR",
+    "GeometricIK",
+    "IKSolution",
+    "Reach",
+    "shoulder_offset",
+]
 
-OK, TOO_FAR, TOO_CLOSE, JOINT_LIMIT = 0, 1, 2, 3
+OK, TOO_FAR, TOO_CLOSE, JOINT_LIMIT, NOT_CONVERGED = 0, 1, 2, 3, 4
 #: Tolerance [rad] on joint limits and [m] on the reach before a target is refused.
 LIMIT_TOL = 1e-10
 #: Distance [m] from an axis below which a point counts as on it.
@@ -59,10 +69,11 @@ class IKSolution:
     Attributes:
         q: joint angles in [rad], shape ``(..., 7)`` (meaningless where not ``ok``).
         ok: reachable within the joint limits, shape ``(...)``.
-        code: ``OK``, ``TOO_FAR``, ``TOO_CLOSE`` or ``JOINT_LIMIT``, shape ``(...)``.
+        code: ``OK``, ``TOO_FAR``, ``TOO_CLOSE``, ``JOINT_LIMIT`` or (numeric IK only)
+            ``NOT_CONVERGED``, shape ``(...)``.
         joint: index of the violated joint for ``JOINT_LIMIT``, else -1, shape ``(...)``.
-        value: the shoulder-wrist distance [m] (reach failures) or the angle the violated
-            joint would need [rad], shape ``(...)``.
+        value: the shoulder-wrist distance [m] (reach failures), the angle the violated
+            joint would need [rad] or the final residual (no convergence), shape ``(...)``.
     """
 
     q: NDArray[np.float64]
@@ -98,6 +109,18 @@ def _distance_to_line(
 ) -> float:
     r = x - c
     return float(np.linalg.norm(r - (r @ b) * b))
+
+
+def shoulder_offset(geometry: ChainGeometry) -> tuple[float, int]:
+    """Largest distance [m] of the shoulder point from a shoulder axis, and that joint.
+
+    The closed form applies where it is at most ``ON_AXIS_TOL`` (the three shoulder axes
+    meet at the shoulder point); elsewhere :class:`pcaimit.robot.numeric_ik.NumericIK`.
+    """
+    origin = np.zeros(3)
+    dists = [_distance_to_line(origin, geometry.origins[i], geometry.axes[i]) for i in range(3)]
+    i = int(np.argmax(dists))
+    return float(dists[i]), i
 
 
 @dataclass(frozen=True)
@@ -266,6 +289,113 @@ class GeometricIK:
             code[bad], joint[bad] = JOINT_LIMIT, 3
             value[bad] = np.broadcast_to(self.phi + side * half, bad.shape)[bad]
 
+        shoulder, within, raw, feasible = self._shoulder_branches(
+            q3, x, y, z, q_e, r, ref, n_batch, n_steps
+        )
+        # no shoulder branch within the limits: try the other elbow solution (near full
+        # reach the two are close and the other one may keep the shoulder in range)
+        stuck = ~feasible.any(axis=-1).reshape(-1) & (code == OK)
+        if stuck.any():
+            other_q3, ok_other, _ = _wrap_into(self.phi - side * half, lo3, hi3)
+            retry = stuck & ok_other & (np.abs(other_q3 - q3) > 0.0)
+            if retry.any():
+                alt = self._shoulder_branches(
+                    np.where(retry, other_q3, q3), x, y, z, q_e, r, ref, n_batch, n_steps
+                )
+                use = retry.reshape(n_batch, n_steps) & alt[3].any(axis=-1)
+                if use.any():
+                    q3 = np.where(use.reshape(-1), other_q3, q3)
+                    pick = use[..., None, None]
+                    shoulder = np.where(pick, alt[0], shoulder)
+                    within = np.where(pick, alt[1], within)
+                    raw = np.where(pick, alt[2], raw)
+                    feasible = np.where(use[..., None], alt[3], feasible)
+
+        # branch choice: nearest to the reference, then continuity along the time axis
+        ref_sh = ref[..., :3].reshape(-1, n_steps, 3) if per_frame_ref else ref[:3]
+        dist = np.abs(raw - ref_sh[..., None, :]).sum(axis=-1)
+        label = np.argmin(dist + np.where(feasible, 0.0, 1e6), axis=-1)
+        if continuous and not per_frame_ref and n_steps > 1:
+            same = np.abs(shoulder[:, 1:, 0] - shoulder[:, :-1, 0]).sum(axis=-1)
+            swapped = np.abs(shoulder[:, 1:, 0] - shoulder[:, :-1, 1]).sum(axis=-1)
+            parity = np.zeros((n_batch, n_steps), dtype=np.int64)
+            parity[:, 1:] = np.cumsum(swapped < same, axis=-1)
+            label = (label[:, :1] + parity) % 2
+            stay = np.where(label == 0, feasible[..., 0], feasible[..., 1])
+            other = np.where(label == 0, feasible[..., 1], feasible[..., 0])
+            label = np.where(stay | ~other, label, 1 - label)
+        first_branch = (label == 0)[..., None]
+        chosen = np.where(first_branch, shoulder[..., 0, :], shoulder[..., 1, :])
+        chosen_ok = np.where(first_branch, within[..., 0, :], within[..., 1, :])
+        chosen_raw = np.where(first_branch, raw[..., 0, :], raw[..., 1, :])
+
+        shape = (n_batch, n_steps)
+        code, joint, value = code.reshape(shape), joint.reshape(shape), value.reshape(shape)
+        bad = (code == OK) & ~chosen_ok.all(axis=-1)
+        if bad.any():
+            first_bad = np.argmin(chosen_ok, axis=-1)
+            code[bad], joint[bad] = JOINT_LIMIT, first_bad[bad]
+            value[bad] = np.take_along_axis(chosen_raw, first_bad[..., None], axis=-1)[..., 0][bad]
+
+        q = np.empty((n_batch, n_steps, 7))
+        q[..., :3] = chosen
+        q[..., 3] = q3.reshape(shape)
+        q[..., 4:] = self.wrist_angles
+        return IKSolution(q=q, ok=code == OK, code=code, joint=joint, value=value)
+
+    def candidates(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All four closed-form solutions (two elbow angles x two shoulder branches).
+
+        Targets outside the reach are first moved radially into it, and angles outside the
+        joint limits are clipped: the result is a set of starting postures (the numeric IK
+        uses it), not a set of solutions.
+
+        Args:
+            p: ``(x, y, z, q_E)`` in [m] and [rad], shape ``(M, 4)``.
+
+        Returns:
+            joint angles in [rad], shape ``(M, 4, 7)``.
+        """
+        m = len(p)
+        xyz = p[:, :3]
+        r = np.linalg.norm(xyz, axis=1)
+        r_min, r_max = self.reach
+        span = r_max - r_min
+        r_in = np.clip(r, r_min + 1e-3 * span, r_max - 1e-3 * span)
+        xyz = xyz * (r_in / np.maximum(r, 1e-12))[:, None]
+        x, y, z, q_e = xyz[:, 0].copy(), xyz[:, 1].copy(), xyz[:, 2].copy(), p[:, 3].copy()
+        half = np.arccos(np.clip((self.k - r_in * r_in) / self.c, -1.0, 1.0))
+        lo3, hi3 = float(self.lower[3]), float(self.upper[3])
+        out = np.empty((m, 4, 7))
+        ref = np.zeros((m, 7))
+        for k, sign in enumerate((1.0, -1.0)):
+            q3, _, _ = _wrap_into(self.phi + sign * half, lo3, hi3)
+            shoulder = self._shoulder_branches(q3, x, y, z, q_e, r_in, ref, 1, m)[0][0]
+            for branch in range(2):
+                out[:, 2 * k + branch, :3] = shoulder[:, branch]
+                out[:, 2 * k + branch, 3] = q3
+        out[..., 4:] = self.wrist_angles
+        return out
+
+    def _shoulder_branches(
+        self,
+        q3: NDArray[np.float64],
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        z: NDArray[np.float64],
+        q_e: NDArray[np.float64],
+        r: NDArray[np.float64],
+        ref: NDArray[np.float64],
+        n_batch: int,
+        n_steps: int,
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], NDArray[np.bool_]]:
+        """Both shoulder branches for elbow angles ``q3`` (steps 2 and 3 of the module doc).
+
+        Returns:
+            ``(shoulder, within, raw, feasible)``: the angles clipped into the limits and
+            their in-limit flags, shape ``(n_batch, n_steps, 2, 3)``, the unclipped angles
+            (same shape) and whether each branch is within all limits, ``(n_batch, n_steps, 2)``.
+        """
         # 2. upper-arm rotation from (n, d): body pair at q3, world pair from q_E
         b0, b1, b2, b3 = (_axis(self.axes[i]) for i in range(4))
         e = _axis(self.elbow)
@@ -315,38 +445,7 @@ class GeometricIK:
         shoulder = shoulder.reshape(n_batch, n_steps, 2, 3)
         shoulder, within, raw = _wrap_into(shoulder, self.lower[:3], self.upper[:3])
         feasible: NDArray[np.bool_] = np.all(within, axis=-1)
-
-        # branch choice: nearest to the reference, then continuity along the time axis
-        ref_sh = ref[..., :3].reshape(-1, n_steps, 3) if per_frame_ref else ref[:3]
-        dist = np.abs(raw - ref_sh[..., None, :]).sum(axis=-1)
-        label = np.argmin(dist + np.where(feasible, 0.0, 1e6), axis=-1)
-        if continuous and not per_frame_ref and n_steps > 1:
-            same = np.abs(shoulder[:, 1:, 0] - shoulder[:, :-1, 0]).sum(axis=-1)
-            swapped = np.abs(shoulder[:, 1:, 0] - shoulder[:, :-1, 1]).sum(axis=-1)
-            parity = np.zeros((n_batch, n_steps), dtype=np.int64)
-            parity[:, 1:] = np.cumsum(swapped < same, axis=-1)
-            label = (label[:, :1] + parity) % 2
-            stay = np.where(label == 0, feasible[..., 0], feasible[..., 1])
-            other = np.where(label == 0, feasible[..., 1], feasible[..., 0])
-            label = np.where(stay | ~other, label, 1 - label)
-        first_branch = (label == 0)[..., None]
-        chosen = np.where(first_branch, shoulder[..., 0, :], shoulder[..., 1, :])
-        chosen_ok = np.where(first_branch, within[..., 0, :], within[..., 1, :])
-        chosen_raw = np.where(first_branch, raw[..., 0, :], raw[..., 1, :])
-
-        shape = (n_batch, n_steps)
-        code, joint, value = code.reshape(shape), joint.reshape(shape), value.reshape(shape)
-        bad = (code == OK) & ~chosen_ok.all(axis=-1)
-        if bad.any():
-            first_bad = np.argmin(chosen_ok, axis=-1)
-            code[bad], joint[bad] = JOINT_LIMIT, first_bad[bad]
-            value[bad] = np.take_along_axis(chosen_raw, first_bad[..., None], axis=-1)[..., 0][bad]
-
-        q = np.empty((n_batch, n_steps, 7))
-        q[..., :3] = chosen
-        q[..., 3] = q3.reshape(shape)
-        q[..., 4:] = self.wrist_angles
-        return IKSolution(q=q, ok=code == OK, code=code, joint=joint, value=value)
+        return shoulder, within, raw, feasible
 
 
 def _axis(v: NDArray[np.float64]) -> pk.Axis:

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.errors import UnreachableTargetError
-from pcaimit.robot.inverse_kinematics import TOO_CLOSE, TOO_FAR, IKSolution
+from pcaimit.robot.inverse_kinematics import NOT_CONVERGED, TOO_CLOSE, TOO_FAR, IKSolution
 
 __all__ = ["unreachable_error"]
 
@@ -61,6 +61,11 @@ def unreachable_error(
             reasons.append(f"too far (shoulder-wrist distance {value:.4f} m > reach {r_max:.4f} m)")
         elif code == TOO_CLOSE:
             reasons.append(f"too close (shoulder-wrist distance {value:.4f} m < {r_min:.4f} m)")
+        elif code == NOT_CONVERGED:
+            reasons.append(
+                f"the numeric IK did not converge (residual {value:.3g}): probably outside "
+                "the reach within the joint limits"
+            )
         else:
             reasons.append(
                 f"joint limit of {joint_names[j]!r} (needs {value:.4f} rad, range "
