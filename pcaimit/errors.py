@@ -32,6 +32,7 @@ __all__ = [
     "NameNotFoundError",
     "PcaimitError",
     "RetargetingError",
+    "RobotFormatError",
     "ShapeError",
     "SingularBoundaryError",
     "TargetOutsideWorkspaceError",
@@ -334,6 +335,10 @@ class WorkspaceFormatError(_FileFieldError):
 
 class MarkerMapFormatError(_FileFieldError):
     """A marker-map JSON file is unreadable or has a missing, unknown or malformed key."""
+
+
+class RobotFormatError(_FileFieldError):
+    """A robot JSON file is unreadable or has a missing, unknown or malformed field."""
 
 
 class TargetOutsideWorkspaceError(PcaimitError, ValueError):

@@ -3,9 +3,10 @@
   7-DOF arm modelled on the Franka Emika Panda (kinematics from Franka's published DH
   table, joint limits from Franka's datasheet).  Masses and inertias are APPROXIMATED
   (solid cylinders, our own estimates): do not quote torques as the real Panda's.
-  Mounted hanging like a human right arm: the base link "arm_base" (x forward, y left,
+  Mounted like a human right shoulder: the base link "arm_base" (x forward, y left,
   z up) has its origin at the shoulder centre (where joints 1-3 intersect); the Panda's
-  link0 is turned upside down above it, so at q = 0 the arm hangs straight down.
+  link0 lies inside the torso with joint 1 pointing to the right (-y, shoulder flexion),
+  joint 2 then forward (abduction: q2 = pi/2 lets the arm hang), joint 3 along the upper arm.
   Every number is explained in data/robots/README.md.  Joint origins follow from the
   modified DH rows (a, d, alpha): xyz = (a, -d sin(alpha), d cos(alpha)), rpy = (alpha, 0, 0).
 -->
@@ -15,7 +16,7 @@
   <joint name="mount" type="fixed">
     <parent link="arm_base"/>
     <child link="panda_link0"/>
-    <origin xyz="0 0 0.333" rpy="3.14159265359 0 0"/>
+    <origin xyz="0 0.333 0" rpy="1.5707963268 1.5707963268 0"/>
   </joint>
   <!-- approximated inertial: link 1 -->
   <link name="panda_link1">

@@ -70,12 +70,13 @@ def _frame_ids(arm: Arm) -> dict[str, int]:
     pin.framesForwardKinematics(model, data, q)
     found: dict[str, int] = {}
     for point in _POINTS:
-        if point not in arm.point_names or not model.existFrame(point):
+        if point not in arm.point_names:
             raise InvalidValueError(
-                f"arm {arm.name!r}: retargeting needs Pinocchio frames named {list(_POINTS)}; "
-                f"the arm has points {list(arm.point_names)}"
+                f"arm {arm.name!r}: retargeting needs the points {list(_POINTS)}; the arm has "
+                f"{list(arm.point_names)} (declare thumb and pinky in the robot JSON, e.g. as "
+                "offsets from the hand link)"
             )
-        found[point] = int(model.getFrameId(point))
+        found[point] = arm.frame_id(point)
     origin = np.array(data.oMf[found["shoulder"]].translation)
     for point, fid in found.items():
         got = np.array(data.oMf[fid].translation) - origin

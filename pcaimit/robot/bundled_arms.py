@@ -71,9 +71,10 @@ BUNDLED_ARMS: tuple[BundledArm, ...] = (
         name="panda",
         urdf="panda_arm.urdf",
         joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
-        # upper arm hanging, elbow bent 25 deg past the Panda's straightest elbow angle
+        # upper arm hanging (joint 2 at pi/2), turned so that the elbow bends forward
+        # (joint 3 at pi/2), elbow bent 25 deg past the Panda's straightest elbow angle
         # (-0.47 rad, where the two 0.0825 m elbow offsets line up), hand along the forearm
-        rest_posture=(0.0, 0.0, 0.0, -0.9, 0.0, 2.9, 0.0),
+        rest_posture=(0.0, float(np.pi / 2), float(np.pi / 2), -0.9, 0.0, 2.9, 0.0),
         description="7-DOF arm modelled on the Franka Emika Panda, hanging like a right arm",
     ),
 )

@@ -63,6 +63,10 @@ ANGLE_TOL = 1e-9
 DAMPING = 1e-4
 #: Largest joint change of one step [rad].
 MAX_STEP = 0.4
+#: Joint change [rad] between two frames above which the seeded solution counts as a jump.
+JUMP = 0.25
+#: Most frames per trajectory re-solved one by one (exact singular crossings cost the most).
+MAX_FOLLOW = 20
 #: Postures sampled for the reach (seeded, so the reach is deterministic).
 N_REACH_SAMPLES = 20000
 
@@ -227,6 +231,52 @@ class NumericIK:
             q[active, :4] = np.clip(step, lo, hi)
         return q, converged, residual, wanted
 
+    def _follow(
+        self,
+        q: NDArray[np.float64],
+        ok: NDArray[np.bool_],
+        residual: NDArray[np.float64],
+        wanted: NDArray[np.float64],
+        flat_p: NDArray[np.float64],
+        n_batch: int,
+        n_steps: int,
+    ) -> None:
+        """Warm-start along the time axis where the seeded solution failed or jumped.
+
+        From the first frame that failed or moved a joint by more than ``JUMP`` [rad]
+        since the previous frame, each frame is re-solved from the previous frame's
+        solution, until the re-solved frame agrees with the seeded one again (same
+        branch), at most ``MAX_FOLLOW`` frames per trajectory. A trajectory through an
+        exact shoulder singularity (two shoulder axes aligned) may keep a jump there.
+        Updates the arrays (``(n_batch * n_steps, ...)``) in place.
+        """
+        q2 = q.reshape(n_batch, n_steps, 7)
+        ok2, res2 = ok.reshape(n_batch, n_steps), residual.reshape(n_batch, n_steps)
+        want2 = wanted.reshape(n_batch, n_steps, 4)
+        for b in range(n_batch):
+            t, budget = 1, MAX_FOLLOW
+            while t < n_steps and budget > 0:
+                jump = np.abs(np.diff(q2[b, t - 1 :, :4], axis=0)).max(axis=1) > JUMP
+                suspect = np.flatnonzero(jump | ~ok2[b, t:])
+                if len(suspect) == 0:
+                    break
+                t += int(suspect[0])
+                while t < n_steps and ok2[b, t - 1] and budget > 0:
+                    budget -= 1
+                    qi, oki, ri, wi = self._newton(
+                        q2[b, t - 1][None], flat_p[b * n_steps + t][None]
+                    )
+                    if not oki[0]:
+                        t += 1  # stays failed; the multi-start below tries it again
+                        break
+                    same = np.abs(qi[0, :4] - q2[b, t, :4]).max() < 1e-6 and ok2[b, t]
+                    q2[b, t], ok2[b, t], res2[b, t], want2[b, t] = qi[0], True, ri[0], wi[0]
+                    t += 1
+                    if same:
+                        break
+                else:
+                    t += 1
+
     def solve(
         self,
         p: NDArray[np.float64],
@@ -251,17 +301,8 @@ class NumericIK:
         seed = self.seed.solve(p, q_ref, continuous=continuous)
         flat_p = p.reshape(-1, 4)
         q, ok, residual, wanted = self._newton(seed.q.reshape(-1, 7), flat_p)
-        if continuous and n_steps > 1 and not ok.all():
-            ok2 = ok.reshape(n_batch, n_steps)
-            q2 = q.reshape(n_batch, n_steps, 7)
-            res2, want2 = residual.reshape(n_batch, n_steps), wanted.reshape(n_batch, n_steps, 4)
-            for b, t1 in np.argwhere(~ok2[:, 1:]):
-                t = t1 + 1
-                if not ok2[b, t - 1]:
-                    continue  # the previous frame failed too: nothing to start from
-                qi, oki, ri, wi = self._newton(q2[b, t - 1][None], flat_p[b * n_steps + t][None])
-                if oki[0]:
-                    q2[b, t], ok2[b, t], res2[b, t], want2[b, t] = qi[0], True, ri[0], wi[0]
+        if continuous and n_steps > 1:
+            self._follow(q, ok, residual, wanted, flat_p, n_batch, n_steps)
         if not ok.all():  # multi-start: the four closed-form solutions of the seed arm
             fail = np.flatnonzero(~ok)
             starts = self.seed.candidates(flat_p[fail]).reshape(-1, 7)
