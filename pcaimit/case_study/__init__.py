@@ -5,6 +5,7 @@
 | ``demonstrations`` | capture files to demonstration primitives (Section 3.1) |
 | ``result`` | :class:`CaseSetup` (what the evolution starts from), :class:`CaseStudyResult` |
 | ``steps`` | the steps of a case (set up, evolve, export) and :func:`run_case`, which chains them |
+| ``preflight`` | every input checked before a run, every problem listed |
 | ``online_check`` | motions to random targets from the final and the generation-1 database |
 | ``outputs`` | database files, figures and ``report.json`` of a case |
 | ``chapter4`` | the reproduction table beside the thesis's numbers |
@@ -24,6 +25,7 @@ from pcaimit.case_study.demonstrations import (
 )
 from pcaimit.case_study.online_check import OnlineCheck, online_check, random_targets
 from pcaimit.case_study.outputs import CaseOutputs, case_report, write_case_outputs
+from pcaimit.case_study.preflight import FileCheck, PreflightReport, Problem, preflight
 from pcaimit.case_study.result import CaseSetup, CaseStudyResult
 from pcaimit.case_study.steps import (
     case_name,
@@ -39,7 +41,10 @@ __all__ = [
     "CaseOutputs",
     "CaseSetup",
     "CaseStudyResult",
+    "FileCheck",
     "OnlineCheck",
+    "PreflightReport",
+    "Problem",
     "bundled_demo_folder",
     "case_name",
     "case_report",
@@ -51,6 +56,7 @@ __all__ = [
     "export_database",
     "find_capture_files",
     "online_check",
+    "preflight",
     "random_targets",
     "read_demonstrations",
     "retarget_demonstrations",

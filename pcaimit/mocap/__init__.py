@@ -3,7 +3,8 @@
 ``read_markers(path)`` reads C3D, TRC and Vicon Nexus CSV files into a :class:`MarkerSet`
 (positions in metres, NaN where occluded). A :class:`MarkerMap` says which labels are the
 shoulder, elbow, wrist, thumb and pinky (:func:`load_marker_map` reads one from JSON);
-:func:`fill_gaps` fills short occlusion gaps and refuses long ones. Retargeting to the
+:func:`fill_gaps` fills short occlusion gaps and refuses long ones;
+:func:`segment_reaches` splits a long recording into rest-to-rest reaches. Retargeting to the
 robot (Appendix A) is :mod:`pcaimit.retargeting`; the generator of the bundled synthetic
 demonstrations is :mod:`pcaimit.synthetic`.
 """
@@ -20,6 +21,13 @@ from pcaimit.mocap.marker_map import (
 )
 from pcaimit.mocap.marker_set import MarkerSet
 from pcaimit.mocap.reader import READERS, read_arm_markers, read_markers
+from pcaimit.mocap.segmentation import (
+    ReachSegment,
+    SegmentationConfig,
+    segment_reaches,
+    wrist_speed,
+    write_segments,
+)
 from pcaimit.mocap.trc import read_trc, write_trc
 from pcaimit.mocap.vicon_csv import read_vicon_csv
 
@@ -32,6 +40,8 @@ __all__ = [
     "Gap",
     "MarkerMap",
     "MarkerSet",
+    "ReachSegment",
+    "SegmentationConfig",
     "fill_gaps",
     "find_gaps",
     "load_marker_map",
@@ -40,6 +50,9 @@ __all__ = [
     "read_markers",
     "read_trc",
     "read_vicon_csv",
+    "segment_reaches",
+    "wrist_speed",
     "write_c3d",
+    "write_segments",
     "write_trc",
 ]

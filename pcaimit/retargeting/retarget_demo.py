@@ -125,6 +125,26 @@ class RetargetedDemo:
         return np.arange(self.q.shape[0], dtype=np.float64) * self.dt
 
 
+#: Cost of Eq. A.1 [m^2, weighted] above which a non-converged frame is a bad fit, not slow.
+BAD_FIT_COST = 1e-2
+
+
+def _retargeting_advice(cost: float, config: RetargetConfig) -> str:
+    """What to try after a frame did not converge (the next step, in words)."""
+    if np.isfinite(cost) and cost < BAD_FIT_COST:
+        return (
+            f"the fit is close (cost below {BAD_FIT_COST:g}) but slow: allow more iterations "
+            f"(RetargetConfig.iterations, now {config.iterations}; e.g. "
+            f"{4 * config.iterations})"
+        )
+    return (
+        "the robot cannot match these markers: check the marker map (the wrist is the "
+        "midpoint of both styloid markers, thumb and pinky sit on the hand beyond the "
+        "wrist), the lab axes (the rotation from lab to arm base axes: align on the trunk "
+        "markers or pass it), and that the markers belong to a right arm"
+    )
+
+
 def _arm_markers(
     markers: MarkerSet | ArmMarkers, marker_map: MarkerMap, max_gap: int
 ) -> ArmMarkers:
@@ -257,7 +277,7 @@ def retarget(
             raise RetargetingError(
                 f"{points.source}: frame {k} (t = {k / points.rate:.2f} s): the minimisation "
                 f"of Eq. A.1 did not converge in {config.iterations} iterations "
-                f"(cost {sol.cost:.3g})"
+                f"(cost {sol.cost:.3g}); {_retargeting_advice(sol.cost, config)}"
             )
         q = sol.q
         q_frames[k], cost[k], iterations[k] = q, sol.cost, sol.iterations
