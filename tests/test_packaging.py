@@ -64,7 +64,7 @@ def test_every_file_the_library_reads_is_package_data():
 def test_bundled_data_are_found_through_the_data_package():
     assert bundled_path("robots", "hrp2_right_arm.urdf") == DEFAULT_URDF
     assert DEFAULT_URDF.is_file()
-    assert case_names() == ("shelf", "table")
+    assert case_names() == ("shelf", "table", "table_panda")
     assert len(find_capture_files(bundled_demo_folder("table"))) == 16
     assert len(find_capture_files(bundled_demo_folder("shelf"))) == 21
     assert not bundled_path("robots", "no-such-arm.urdf").exists()

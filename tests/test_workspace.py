@@ -37,7 +37,7 @@ def test_region_grid_of_a_box_and_of_a_plane():
     assert plane.shape == (3, 4, 1) and plane.n_regions == 12
     assert np.all(plane.region_bounds[:, 0, 2] == plane.region_bounds[:, 1, 2])
     assert load_workspace("shelf").shape == (2, 9, 5)
-    assert case_names() == ("shelf", "table")
+    assert case_names() == ("shelf", "table", "table_panda")
 
 
 def test_shared_faces_belong_to_every_region_around_them():
@@ -120,7 +120,7 @@ def test_bad_workspaces_and_files(tmp_path):
         Workspace("w", (0, 0, 0), (-0.1, 0.1, 0.1))
     with pytest.raises(NameNotFoundError) as info:
         load_workspace("desk")
-    assert str(info.value) == "workspace case 'desk' not found; valid: shelf, table"
+    assert str(info.value) == "workspace case 'desk' not found; valid: shelf, table, table_panda"
     assert info.value.valid == ("shelf", "table")
     bad = tmp_path / "w.json"
     bad.write_text(json.dumps({"name": "w", "lower": [0, 0, 0]}))

@@ -38,8 +38,15 @@ Mapper = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
 
 
 def bundled_demo_folder(case: str) -> Path:
-    """Folder of the bundled (synthetic) demonstrations of ``case`` (``"table"``, ``"shelf"``)."""
-    return bundled_path("demos", case)
+    """Folder of the bundled (synthetic) demonstrations of ``case`` (``"table"``, ``"shelf"``).
+
+    A bundled case placed for another arm, ``"<case>_<arm>"`` (``"table_panda"``), has the
+    demonstrations of ``<case>``.
+    """
+    folder = bundled_path("demos", case)
+    if not folder.is_dir() and "_" in case:
+        return bundled_path("demos", case.split("_", 1)[0])
+    return folder
 
 
 def find_capture_files(folder: str | Path, pattern: str = "*.c3d") -> list[Path]:

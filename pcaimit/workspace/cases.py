@@ -20,7 +20,8 @@ CASES_DIR = bundled_path("workspaces")
 
 
 def case_names() -> tuple[str, ...]:
-    """Names of the bundled cases, sorted (``("shelf", "table")``)."""
+    """Names of the bundled cases, sorted (``("shelf", "table", "table_panda")``; the last
+    is the table case placed for ``Arm.bundled("panda")``)."""
     return tuple(sorted(p.stem for p in CASES_DIR.glob("*.json")))
 
 
