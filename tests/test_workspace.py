@@ -121,7 +121,7 @@ def test_bad_workspaces_and_files(tmp_path):
     with pytest.raises(NameNotFoundError) as info:
         load_workspace("desk")
     assert str(info.value) == "workspace case 'desk' not found; valid: shelf, table, table_panda"
-    assert info.value.valid == ("shelf", "table")
+    assert info.value.valid == ("shelf", "table", "table_panda")
     bad = tmp_path / "w.json"
     bad.write_text(json.dumps({"name": "w", "lower": [0, 0, 0]}))
     with pytest.raises(WorkspaceFormatError) as info:
