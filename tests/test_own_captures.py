@@ -193,3 +193,14 @@ def test_segmentation_on_the_lab_file() -> None:
     # with a 0.1 m/s rest threshold and 50 ms rests it splits into its three movements
     parts = segment_reaches(arm.wrist, arm.rate, SegmentationConfig(rest_speed=0.1, min_rest=0.05))
     assert len(parts) == 3 and all(0.8 < r.distance < 1.3 for r in parts)
+
+
+@pytest.mark.skipif(not LAB_C3D.is_file(), reason=NO_LAB_FIXTURES)
+def test_auto_lab_axes_on_the_lab_file_match_the_trunk_by_hand() -> None:
+    rec = read_markers(LAB_C3D)
+    forward = np.nanmean(rec.marker("Daphnee:STER") - rec.marker("Daphnee:T1"), axis=0)
+    axes = choose_lab_axes("auto", rec)
+    assert axes.method == "trunk"
+    # the mean of the differences and the difference of the means agree where both are seen
+    np.testing.assert_allclose(axes.rotation, base_from_lab_axes(forward), atol=1e-3)
+    assert not np.allclose(axes.rotation, np.eye(3), atol=0.1)  # the lab is turned

@@ -3,6 +3,7 @@
 ::
 
     python -m pcaimit.case_study --case table shelf --out runs [--workers 2]
+    python -m pcaimit.case_study --case table_panda --robot panda --retarget-iterations 400
 
 Retargets the bundled demonstrations, evolves and exports the database of each case,
 writes ``runs/<case>/`` (database, figures, ``report.json``) and prints the Chapter 4 table
@@ -22,6 +23,8 @@ from pcaimit.case_study.chapter4 import chapter4_table
 from pcaimit.case_study.outputs import write_case_outputs
 from pcaimit.case_study.steps import run_case
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population
+from pcaimit.retargeting import RetargetConfig
+from pcaimit.robot import Arm, bundled_arms
 from pcaimit.workspace import case_names
 
 
@@ -46,16 +49,40 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--workers", type=int, default=2, help="processes for the offspring (1: none)"
     )
     parser.add_argument("--max-generations", type=int, default=EvolutionConfig().max_generations)
+    parser.add_argument(
+        "--robot", default="hrp2", choices=bundled_arms(), help="bundled arm (default hrp2)"
+    )
+    parser.add_argument(
+        "--retarget-iterations",
+        type=int,
+        default=RetargetConfig().iterations,
+        help="iterations of the Eq. A.1 minimisation per frame (panda: 400)",
+    )
     args = parser.parse_args(argv)
     config = EvolutionConfig(max_generations=args.max_generations)
+    arm = Arm.bundled(args.robot)
+    retargeting = RetargetConfig(iterations=args.retarget_iterations)
     results = []
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)
         if args.workers > 1:
             with ProcessPoolExecutor(max_workers=args.workers) as pool:
-                res = run_case(case, config=config, map_fn=pool.map, on_generation=_progress(case))
+                res = run_case(
+                    case,
+                    arm=arm,
+                    config=config,
+                    retargeting=retargeting,
+                    map_fn=pool.map,
+                    on_generation=_progress(case),
+                )
         else:
-            res = run_case(case, config=config, on_generation=_progress(case))
+            res = run_case(
+                case,
+                arm=arm,
+                config=config,
+                retargeting=retargeting,
+                on_generation=_progress(case),
+            )
         results.append(res)
         with staged_directory(args.out / case) as staging:
             outputs = write_case_outputs(res, staging)
