@@ -12,7 +12,7 @@ from pcaimit.errors import RobotFormatError, UnreachableTargetError
 from pcaimit.robot import Arm, bundled_arms, load_robot
 from pcaimit.robot.augmented_jacobian import augmented_jacobian
 from pcaimit.robot.bundled_arms import BUNDLED_ARMS
-from pcaimit.robot.numeric_ik import _evaluate
+from pcaimit.robot.numeric_ik import _evaluate, _pose
 
 PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
 OFFSET = 0.069  # [m] between the first two shoulder axes, as on Baxter/Sawyer-type arms
@@ -171,7 +171,11 @@ def test_numeric_jacobian_matches_finite_differences(offset_arm: Arm) -> None:
         d[:, 3] = wrapped(d[:, 3])
         np.testing.assert_allclose(J[:, :, i], d / (2 * h), atol=1e-6)
     ik = offset_arm._ik
-    p_fast, J_fast = _evaluate(ik.held, q[:, :4], ik.bend_sign)  # type: ignore[union-attr]
+    p_fast, J_fast = _evaluate(ik.held, ik.skew, q[:, :4], ik.bend_sign)  # type: ignore[union-attr]
+    pose = _pose(ik.held, ik.skew, q[:, :4])  # type: ignore[union-attr]
+    ref = ik.held.pose(q[:, :4], 4)  # type: ignore[union-attr]
+    np.testing.assert_allclose(pose.rotations, ref.rotations, atol=1e-14)
+    np.testing.assert_allclose(pose.translations, ref.translations, atol=1e-14)
     np.testing.assert_allclose(p_fast, offset_arm.augmented(q), atol=1e-12)
     np.testing.assert_allclose(J_fast, J, atol=1e-10)
 

@@ -49,7 +49,7 @@ from pcaimit.robot.inverse_kinematics import (
     IKSolution,
     Reach,
 )
-from pcaimit.robot.kinematics import ChainGeometry
+from pcaimit.robot.kinematics import ChainGeometry, ChainPose
 from pcaimit.robot.rotations import cross
 
 __all__ = ["NumericIK"]
@@ -71,8 +71,38 @@ MAX_FOLLOW = 20
 N_REACH_SAMPLES = 20000
 
 
+def _skew_powers(axes: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``K_i = [b_i]x`` and ``K_i^2`` of Rodrigues' formula, shape ``(2, n_axes, 3, 3)``."""
+    k = np.zeros((len(axes), 3, 3))
+    x, y, z = axes[:, 0], axes[:, 1], axes[:, 2]
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 0] = -z, y, z
+    k[:, 1, 2], k[:, 2, 0], k[:, 2, 1] = -x, -y, x
+    out = np.stack([k, k @ k])
+    out.setflags(write=False)
+    return out
+
+
+def _pose(held: ChainGeometry, skew: NDArray[np.float64], q4: NDArray[np.float64]) -> ChainPose:
+    """:meth:`ChainGeometry.pose` of the held chain with the axes' ``K``, ``K^2`` given
+    (``Rot(b, t) = I + sin(t) K + (1 - cos(t)) K^2``; the same values, tested)."""
+    sin, vers = np.sin(q4), 1.0 - np.cos(q4)
+    m = len(q4)
+    rotations, translations = np.empty((m, 4, 3, 3)), np.empty((m, 4, 3))
+    r_acc = np.eye(3) + sin[:, 0, None, None] * skew[0, 0] + vers[:, 0, None, None] * skew[1, 0]
+    c = held.origins[0]
+    t_acc = c - r_acc @ c
+    rotations[:, 0], translations[:, 0] = r_acc, t_acc
+    for i in range(1, 4):
+        r_i = np.eye(3) + sin[:, i, None, None] * skew[0, i] + vers[:, i, None, None] * skew[1, i]
+        c = held.origins[i]
+        t_acc = t_acc + np.einsum("mjk,mk->mj", r_acc, c - r_i @ c)
+        r_acc = r_acc @ r_i
+        rotations[:, i], translations[:, i] = r_acc, t_acc
+    return ChainPose(rotations=rotations, translations=translations)
+
+
 def _evaluate(
-    held: ChainGeometry, q4: NDArray[np.float64], bend_sign: float
+    held: ChainGeometry, skew: NDArray[np.float64], q4: NDArray[np.float64], bend_sign: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Augmented position and its Jacobian in the four solved joints, in one pass.
 
@@ -83,13 +113,14 @@ def _evaluate(
 
     Args:
         held: chain of the first four joints (wrist held).
+        skew: ``K_i`` and ``K_i^2`` of its axes (:func:`_skew_powers`).
         q4: the four joint angles, shape ``(M, 4)`` in [rad].
         bend_sign: the elbow's bending side.
 
     Returns:
         ``(p, J)``: ``(M, 4)`` in [m] and [rad], ``(M, 4, 4)``.
     """
-    pose = held.pose(q4, 4)
+    pose = _pose(held, skew, q4)
     roles = ("shoulder", "elbow", "wrist")
     s, e, w = (held.position(pose, role) for role in roles)
     p = augmented_at_pose(held, pose, s, e, w, bend_sign)
@@ -134,6 +165,7 @@ class NumericIK:
 
     geometry: ChainGeometry
     held: ChainGeometry
+    skew: NDArray[np.float64]
     seed: GeometricIK
     lower: NDArray[np.float64]
     upper: NDArray[np.float64]
@@ -184,6 +216,7 @@ class NumericIK:
         return cls(
             geometry=geometry,
             held=held,
+            skew=_skew_powers(np.asarray(held.axes)),
             seed=seed,
             lower=lower,
             upper=upper,
@@ -212,7 +245,7 @@ class NumericIK:
         damping = DAMPING * DAMPING * np.eye(4)
         for _ in range(MAX_ITERATIONS):
             qa = q[active]
-            p_now, J = _evaluate(self.held, qa[:, :4], self.bend_sign)
+            p_now, J = _evaluate(self.held, self.skew, qa[:, :4], self.bend_sign)
             err = p[active] - p_now
             err[:, 3] = _wrap(err[:, 3])
             done = (np.abs(err[:, :3]).max(axis=1) < POSITION_TOL) & (np.abs(err[:, 3]) < ANGLE_TOL)
