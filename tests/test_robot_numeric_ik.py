@@ -246,3 +246,40 @@ def test_robot_json_errors_name_file_and_field(
         load_robot(path)
     assert info.value.field == field and info.value.path == path
     assert str(info.value).startswith(f"{path}: ") and words in str(info.value)
+
+
+def test_closed_form_tries_the_other_elbow_solution() -> None:
+    # Panda-like arm: the elbow angles of one shoulder-wrist distance are mid -+ e, with
+    # mid = phi - pi the straightest elbow (-0.47 rad); the rest posture (-0.9) is on the
+    # lower side. Postures on the upper side whose lower-side twin needs a shoulder angle
+    # beyond its limit were refused as joint limits before the other solution was tried.
+    arm = Arm.bundled("panda")
+    mid = arm._ik.phi - np.pi  # type: ignore[union-attr]
+    rng = np.random.default_rng(5)
+    q = np.empty((2000, 7))
+    q[:, :3] = rng.uniform(arm.lower[:3], arm.upper[:3], size=(2000, 3))
+    q[:, 3] = rng.uniform(mid + 0.02, arm.upper[3], size=2000)
+    q[:, 4:] = arm.rest_posture[4:]
+    p = arm.augmented(q)
+    assert arm.reachable(p, continuous=False).all()
+    solved = arm.ik(p, continuous=False)
+    other_side = solved[:, 3] > mid
+    assert 0 < other_side.sum() < len(q)  # mostly the rest side, some need the other one
+    back = arm.augmented(solved)
+    np.testing.assert_allclose(back[:, :3], p[:, :3], atol=1e-8)
+    np.testing.assert_allclose(wrapped(back[:, 3] - p[:, 3]), 0.0, atol=1e-8)
+    # those need it: their rest-side elbow angle leaves no shoulder branch in the limits,
+    # while it does for the targets solved on the rest side
+    ik = arm._ik
+
+    def any_shoulder_branch(rows: np.ndarray) -> np.ndarray:
+        x, y, z, q_e = (np.ascontiguousarray(c) for c in p[rows].T)
+        r = np.linalg.norm(p[rows, :3], axis=1)
+        q3 = 2 * mid - solved[rows, 3] if rows is other_side else solved[rows, 3]
+        branches = ik._shoulder_branches(  # type: ignore[union-attr]
+            q3, x, y, z, q_e, r, np.array(arm.rest_posture), 1, int(rows.sum())
+        )
+        return branches[3].any(axis=-1)[0]
+
+    assert not any_shoulder_branch(other_side).any()
+    assert any_shoulder_branch(~other_side).all()
