@@ -204,3 +204,43 @@ def test_auto_lab_axes_on_the_lab_file_match_the_trunk_by_hand() -> None:
     # the mean of the differences and the difference of the means agree where both are seen
     np.testing.assert_allclose(axes.rotation, base_from_lab_axes(forward), atol=1e-3)
     assert not np.allclose(axes.rotation, np.eye(3), atol=0.1)  # the lab is turned
+
+
+@pytest.mark.skipif(not LAB_C3D.is_file(), reason=NO_LAB_FIXTURES)
+def test_walkthrough_lab_file_to_retargeted_segments(tmp_path: Path) -> None:
+    """The library side of the README walkthrough: split the lab recording, check the
+    segment files, retarget each onto the arm with the lab axes found on the trunk."""
+    from pcaimit.retargeting import retarget
+
+    rec = read_markers(LAB_C3D)
+    arm_markers = read_arm_markers(LAB_C3D, marker_map=PYOMECA_MARKER_MAP, max_gap=14)
+    config = SegmentationConfig(rest_speed=0.1, min_rest=0.05)
+    paths = write_segments(
+        rec, segment_reaches(arm_markers.wrist, arm_markers.rate, config), tmp_path
+    )
+    arm = Arm.default()
+    report = preflight(
+        paths,
+        case="table",
+        arm=arm,
+        out_dir=tmp_path / "out",
+        marker_map=PYOMECA_MARKER_MAP,
+        max_gap=14,
+        lab_axes="auto",
+    )
+    assert report.ok and report.n_demos == 3, report.lines()
+    axes = choose_lab_axes("auto", rec)
+    retargeting = RetargetConfig(max_gap=14, base_from_lab=axes.as_config())
+    for path in paths:
+        demo = retarget(read_markers(path), arm, marker_map=PYOMECA_MARKER_MAP, config=retargeting)
+        assert demo.q.shape == (201, 7)
+        assert np.all(demo.q >= arm.lower - 1e-12) and np.all(demo.q <= arm.upper + 1e-12)
+    # without the lab axes (identity) the subject's forward is taken along the lab's x,
+    # about 160 deg off here: the robot cannot follow, and the error says what to check
+    with pytest.raises(RetargetingError, match=r"frame \d+ .*check the marker map.*the lab axes"):
+        retarget(
+            read_markers(paths[0]),
+            arm,
+            marker_map=PYOMECA_MARKER_MAP,
+            config=RetargetConfig(max_gap=14),
+        )
