@@ -77,10 +77,10 @@ def test_screw_jacobian_equals_pinocchio_frame_jacobian(arm, trajectory):
 
 
 def test_closed_form_elevation_gradient_equals_its_finite_difference_fallback(arm, trajectory):
-    from pcaimit.robot.augmented_jacobian import _elevation_gradient
+    from pcaimit.robot.elbow_elevation import elbow_elevation_gradient
 
     pts = arm.positions(trajectory)
-    exact = _elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7)
-    numeric = _elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7, numeric=True)
+    exact = elbow_elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7)
+    numeric = elbow_elevation_gradient(pts.shoulder, pts.elbow, pts.wrist, 1e-7, numeric=True)
     for a, b in zip(exact, numeric, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-6)

@@ -8,8 +8,8 @@ The wrist rows are the position Jacobian of the wrist from the chain's screw axe
 (:meth:`~pcaimit.robot.kinematics.ChainGeometry.point_jacobian`, vectorised over the
 trajectory; it equals Pinocchio's frame Jacobian); the ``q_E`` row is the chain rule
 ``dq_E/dq = dq_E/de . J_elbow + dq_E/dw . J_wrist`` with the closed-form gradient of the
-elevation angle (:func:`_elevation_gradient`; tested against differences of the whole
-forward map).
+elevation angle (``elbow_elevation_gradient`` of :mod:`pcaimit.robot.elbow_elevation`;
+tested against differences of the whole forward map).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.errors import UnreachableTargetError
-from pcaimit.robot.elbow_elevation import elbow_elevation
+from pcaimit.robot.elbow_elevation import elbow_elevation_gradient
 from pcaimit.robot.kinematics import ChainGeometry, ChainPose
 
 if TYPE_CHECKING:
@@ -90,7 +90,7 @@ def jacobian_at_pose(
     q_shape = (*pose.translations.shape[:-2], len(geo.axes))
     J_w = geo.point_jacobian(pose, "wrist", wrist)
     J_e = geo.point_jacobian(pose, "elbow", elbow)
-    grad_e, grad_w = _elevation_gradient(shoulder, elbow, wrist, step)
+    grad_e, grad_w = elbow_elevation_gradient(shoulder, elbow, wrist, step)
     out = np.empty((*q_shape[:-1], 4, q_shape[-1]))
     out[..., :3, :] = J_w
     out[..., 3, :] = np.einsum("...i,...ij->...j", grad_e, J_e) + np.einsum(
@@ -100,61 +100,6 @@ def jacobian_at_pose(
         J_s = geo.point_jacobian(pose, "shoulder", shoulder)
         out[..., 3, :] -= np.einsum("...i,...ij->...j", grad_e + grad_w, J_s)
     return out
-
-
-def _elevation_gradient(
-    s: NDArray[np.float64],
-    e: NDArray[np.float64],
-    w: NDArray[np.float64],
-    step: float,
-    *,
-    numeric: bool = False,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``dq_E/de`` and ``dq_E/dw``, each ``(..., 3)``.
-
-    With ``a = e - s``, ``n = (w - s)/|w - s|`` and ``g`` the downward vertical, the
-    projections onto the plane normal to ``n`` drop out of the dot products and
-    ``q_E = atan2(N, D)``, ``N = a . (n x g)``, ``D = a . g - (g . n)(a . n)`` (the common
-    factor ``1/|u|`` cancels in ``atan2``). Hence, with ``S = N^2 + D^2``::
-
-        dq_E/da = (D (n x g) - N (g - (g . n) n)) / S
-        dq_E/dn = (D (g x a) + N ((a . n) g + (g . n) a)) / S
-        dq_E/dw = (I - n n^T) / |w - s| . dq_E/dn
-
-    Near a vertical shoulder-wrist line (where the definition switches to its fallback)
-    central differences of :func:`elbow_elevation` are used instead (also with
-    ``numeric=True``).
-    """
-    g = np.array([0.0, 0.0, -1.0])
-    a = e - s
-    r = w - s
-    rho = np.linalg.norm(r, axis=-1, keepdims=True)
-    n = r / rho
-    gn = n[..., 2:3] * g[2]
-    an = np.sum(a * n, axis=-1, keepdims=True)
-    n_x_g = np.cross(n, g)
-    N = np.sum(a * n_x_g, axis=-1, keepdims=True)
-    D = a[..., 2:3] * g[2] - gn * an
-    S = N * N + D * D
-    u_norm = np.sqrt(np.maximum(1.0 - gn * gn, 0.0))
-    regular = np.all(u_norm > 1e-3) and np.all(S > 1e-12 * np.sum(a * a, axis=-1, keepdims=True))
-    if regular and not numeric:
-        grad_e = (D * n_x_g - N * (g - gn * n)) / S
-        dn = (D * np.cross(g, a) + N * (an * g + gn * a)) / S
-        grad_w = (dn - np.sum(dn * n, axis=-1, keepdims=True) * n) / rho
-        return grad_e, grad_w
-    eye = step * np.eye(3)
-    E = np.broadcast_to(e[..., None, :], (*e.shape[:-1], 3, 3))
-    W = np.broadcast_to(w[..., None, :], E.shape)
-    Sh = np.broadcast_to(s[..., None, :], E.shape)
-    q_e = elbow_elevation(
-        np.broadcast_to(Sh, (4, *E.shape)),
-        np.stack([E + eye, E - eye, E, E]),
-        np.stack([W, W, W + eye, W - eye]),
-    )
-    grad_e = np.angle(np.exp(1j * (q_e[0] - q_e[1]))) / (2 * step)
-    grad_w = np.angle(np.exp(1j * (q_e[2] - q_e[3]))) / (2 * step)
-    return grad_e, grad_w
 
 
 def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -37,6 +37,7 @@ __all__ = [
     "downward_reference",
     "elbow_direction",
     "elbow_elevation",
+    "elbow_elevation_gradient",
 ]
 
 #: |u| (sine of the angle between n and the vertical) below which n counts as vertical.
@@ -115,3 +116,58 @@ def elbow_direction(n: NDArray[np.float64], q_e: NDArray[np.float64]) -> NDArray
     """
     u = downward_reference(n)
     return np.cos(q_e)[..., None] * u + np.sin(q_e)[..., None] * cross(n, u)
+
+
+def elbow_elevation_gradient(
+    s: NDArray[np.float64],
+    e: NDArray[np.float64],
+    w: NDArray[np.float64],
+    step: float,
+    *,
+    numeric: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``dq_E/de`` and ``dq_E/dw``, each ``(..., 3)``.
+
+    With ``a = e - s``, ``n = (w - s)/|w - s|`` and ``g`` the downward vertical, the
+    projections onto the plane normal to ``n`` drop out of the dot products and
+    ``q_E = atan2(N, D)``, ``N = a . (n x g)``, ``D = a . g - (g . n)(a . n)`` (the common
+    factor ``1/|u|`` cancels in ``atan2``). Hence, with ``S = N^2 + D^2``::
+
+        dq_E/da = (D (n x g) - N (g - (g . n) n)) / S
+        dq_E/dn = (D (g x a) + N ((a . n) g + (g . n) a)) / S
+        dq_E/dw = (I - n n^T) / |w - s| . dq_E/dn
+
+    Near a vertical shoulder-wrist line (where the definition switches to its fallback)
+    central differences of :func:`elbow_elevation` are used instead (also with
+    ``numeric=True``).
+    """
+    g = np.array([0.0, 0.0, -1.0])
+    a = e - s
+    r = w - s
+    rho = np.linalg.norm(r, axis=-1, keepdims=True)
+    n = r / rho
+    gn = n[..., 2:3] * g[2]
+    an = np.sum(a * n, axis=-1, keepdims=True)
+    n_x_g = np.cross(n, g)
+    N = np.sum(a * n_x_g, axis=-1, keepdims=True)
+    D = a[..., 2:3] * g[2] - gn * an
+    S = N * N + D * D
+    u_norm = np.sqrt(np.maximum(1.0 - gn * gn, 0.0))
+    regular = np.all(u_norm > 1e-3) and np.all(S > 1e-12 * np.sum(a * a, axis=-1, keepdims=True))
+    if regular and not numeric:
+        grad_e = (D * n_x_g - N * (g - gn * n)) / S
+        dn = (D * np.cross(g, a) + N * (an * g + gn * a)) / S
+        grad_w = (dn - np.sum(dn * n, axis=-1, keepdims=True) * n) / rho
+        return grad_e, grad_w
+    eye = step * np.eye(3)
+    E = np.broadcast_to(e[..., None, :], (*e.shape[:-1], 3, 3))
+    W = np.broadcast_to(w[..., None, :], E.shape)
+    Sh = np.broadcast_to(s[..., None, :], E.shape)
+    q_e = elbow_elevation(
+        np.broadcast_to(Sh, (4, *E.shape)),
+        np.stack([E + eye, E - eye, E, E]),
+        np.stack([W, W, W + eye, W - eye]),
+    )
+    grad_e = np.angle(np.exp(1j * (q_e[0] - q_e[1]))) / (2 * step)
+    grad_w = np.angle(np.exp(1j * (q_e[2] - q_e[3]))) / (2 * step)
+    return grad_e, grad_w

@@ -36,8 +36,8 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from pcaimit.robot.augmented_jacobian import _elevation_gradient
 from pcaimit.robot.augmented_position import augmented_at_pose
+from pcaimit.robot.elbow_elevation import elbow_elevation_gradient
 from pcaimit.robot.inverse_kinematics import (
     JOINT_LIMIT,
     LIMIT_TOL,
@@ -132,7 +132,7 @@ def _evaluate(
         for role, x in zip(roles, (s, e, w), strict=True):
             if i <= held.parents[role]:
                 jac[role][:, :, i] = cross(a, x - o)
-    grad_e, grad_w = _elevation_gradient(s, e, w, 1e-7)
+    grad_e, grad_w = elbow_elevation_gradient(s, e, w, 1e-7)
     J = np.empty((len(q4), 4, 4))
     J[:, :3] = jac["wrist"]
     J[:, 3] = (
