@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from pcaimit.case_study import bundled_demo_folder, case_name, find_capture_files
 from pcaimit.database import OnlineSettings
@@ -16,108 +15,41 @@ from pcaimit.errors import InvalidValueError
 from pcaimit.evolution import EvolutionConfig
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
 from pcaimit.retargeting import RetargetConfig
-from pcaimit.robot import Arm
+from pcaimit.robot import Arm, bundled_arms, load_robot
 
 __all__ = ["PipelineConfig", "RobotSpec"]
 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A 7-DOF arm from a URDF (:meth:`pcaimit.robot.Arm.from_urdf`); ``urdf=None`` is the
-    bundled HRP-2-like arm (:meth:`Arm.default`).
+    """Which arm a run uses: a bundled one by name, or a robot JSON file.
 
     Attributes:
-        urdf: the URDF file.
-        joints: the 7 revolute joints, shoulder to wrist.
-        shoulder, elbow, wrist: frames at the shoulder centre, on the elbow axis, at the
-            wrist centre.
-        thumb, pinky: frames on the hand (needed by the retargeting, Eq. A.2).
-        rest_posture: 7 angles in [rad], or ``None`` for zeros clipped into the limits.
+        name: a bundled arm (:func:`pcaimit.robot.bundled_arms`: ``"hrp2"``, ``"panda"``).
+        file: a robot JSON (:func:`pcaimit.robot.load_robot`: URDF, joints, frames, rest
+            posture); when set, ``name`` is ignored.
     """
 
-    urdf: Path | None = None
-    joints: tuple[str, ...] = ()
-    shoulder: str = "shoulder"
-    elbow: str = "elbow"
-    wrist: str = "wrist"
-    thumb: str | None = "thumb"
-    pinky: str | None = "pinky"
-    rest_posture: tuple[float, ...] | None = None
+    name: str = "hrp2"
+    file: Path | None = None
 
     def __post_init__(self) -> None:
-        if self.urdf is not None and len(self.joints) != 7:
+        if self.file is None and self.name not in bundled_arms():
             raise InvalidValueError(
-                f"robot {self.urdf}: expected 7 arm joints, got {len(self.joints)}"
+                f"robot {self.name!r}: expected a bundled arm ({', '.join(bundled_arms())}) "
+                "or a robot JSON file"
             )
 
     @classmethod
-    def from_dict(cls, raw: Any, base: Path = Path(), source: str = "robot") -> RobotSpec:
-        """From a JSON object (``urdf`` relative to ``base``); ``source`` names it in errors.
-
-        Raises:
-            InvalidValueError: not an object, an unknown field, no ``urdf``, or a field of
-                the wrong type (the message names the source and the field).
-        """
-        if not isinstance(raw, dict):
-            raise InvalidValueError(f"{source}: expected a JSON object, got {type(raw).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise InvalidValueError(f"{source}: unknown fields {unknown}; expected {sorted(known)}")
-        urdf = raw.get("urdf")
-        if not isinstance(urdf, str) or not urdf:
-            raise InvalidValueError(f"{source}: field 'urdf' must name the URDF file")
-        joints = raw.get("joints")
-        if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
-            raise InvalidValueError(f"{source}: field 'joints' must be a list of 7 joint names")
-        if len(joints) != 7:
-            raise InvalidValueError(
-                f"{source}: field 'joints': expected 7 arm joints, got {len(joints)}"
-            )
-        frames: dict[str, str | None] = {}
-        for name in ("shoulder", "elbow", "wrist", "thumb", "pinky"):
-            value = raw.get(name, name)
-            optional = name in ("thumb", "pinky")
-            if not (isinstance(value, str) and value) and not (optional and value is None):
-                raise InvalidValueError(
-                    f"{source}: field {name!r} must be a frame name"
-                    + (" or null" if optional else "")
-                    + f", got {value!r}"
-                )
-            frames[name] = value
-        rest = raw.get("rest_posture")
-        if rest is not None and (
-            not isinstance(rest, list)
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in rest)
-        ):
-            raise InvalidValueError(
-                f"{source}: field 'rest_posture' must be a list of 7 angles in rad, got {rest!r}"
-            )
-        return cls(
-            urdf=base / urdf,
-            joints=tuple(joints),
-            shoulder=str(frames["shoulder"]),
-            elbow=str(frames["elbow"]),
-            wrist=str(frames["wrist"]),
-            thumb=frames["thumb"],
-            pinky=frames["pinky"],
-            rest_posture=None if rest is None else tuple(float(v) for v in rest),
-        )
+    def parse(cls, value: str) -> RobotSpec:
+        """``--robot``: a bundled arm's name, or a path ending in ``.json``."""
+        if value.endswith(".json"):
+            return cls(file=Path(value))
+        return cls(name=value)
 
     def build(self) -> Arm:
         """The :class:`Arm`."""
-        if self.urdf is None:
-            return Arm.default()
-        return Arm.from_urdf(
-            self.urdf,
-            joints=self.joints,
-            shoulder=self.shoulder,
-            elbow=self.elbow,
-            wrist=self.wrist,
-            thumb=self.thumb,
-            pinky=self.pinky,
-            rest_posture=self.rest_posture,
-        )
+        return load_robot(self.file) if self.file is not None else Arm.bundled(self.name)
 
 
 @dataclass(frozen=True)
@@ -131,6 +63,9 @@ class PipelineConfig:
         pattern: glob of the capture files in ``demos_dir``.
         evolution: settings of the evolution (Chapter 3).
         retargeting: settings of the retargeting (Section 3.1).
+        lab_axes: ``"auto"``, ``"identity"`` or a JSON file: the lab axes of each capture
+            (:func:`pcaimit.case_study.retarget_recording`); ``None``: as
+            ``retargeting.base_from_lab`` says.
         online: settings of the exported database's online generation (Chapter 4).
         marker_map: labels of the five arm points in the capture files.
         robot: the arm.
@@ -150,6 +85,7 @@ class PipelineConfig:
     pattern: str = "*.c3d"
     evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
     retargeting: RetargetConfig = field(default_factory=RetargetConfig)
+    lab_axes: str | None = None
     online: OnlineSettings = field(default_factory=OnlineSettings)
     marker_map: MarkerMap = DEFAULT_MARKER_MAP
     robot: RobotSpec = field(default_factory=RobotSpec)

@@ -19,7 +19,13 @@ from typing import Any
 
 from .server_watchdog import start_watchdog
 
-__all__ = ["STATE_DIR", "configure", "prefect_server", "result_store"]
+__all__ = [
+    "STATE_DIR",
+    "configure",
+    "prefect_server",
+    "result_store",
+    "route_prefect_console_to_log",
+]
 
 #: Project-local state folder under the working directory.
 STATE_DIR = Path(".pcaimit")
@@ -92,6 +98,31 @@ def _drain() -> None:
 
     run_coro_as_sync(drain())
     time.sleep(_SETTLE)  # let the server's own services write what they received
+
+
+def route_prefect_console_to_log() -> Path:
+    """Keep Prefect's console log lines (a failing task's traceback among them) out of the
+    terminal, where the command prints one line per error, and write them to
+    ``<PREFECT_HOME>/run.log`` instead. Prefect must have been imported.
+
+    Returns:
+        the log file.
+    """
+    import logging
+
+    log = _server_log().with_name("run.log")
+    root = logging.getLogger()
+    for handler in root.handlers:
+        if type(handler).__name__ == "PrefectConsoleHandler":
+            handler.setLevel(logging.CRITICAL + 1)
+    if not any(getattr(h, "baseFilename", None) == str(log) for h in root.handlers):
+        file_handler = logging.FileHandler(log, encoding="utf-8")
+        file_handler.setLevel(logging.WARNING)
+        file_handler.setFormatter(
+            logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s")
+        )
+        root.addHandler(file_handler)
+    return log
 
 
 def _server_log() -> Path:

@@ -142,6 +142,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             arm,
             marker_map=config.marker_map,
             config=config.retargeting,
+            lab_axes=config.lab_axes,
             map_fn=PrefectMap(
                 retarget_task,
                 states,

@@ -82,6 +82,7 @@ def nothing_written(root: Path) -> None:
         (["run", "--task-runner", "dask", "--dask-address", "127.0.0.1:1"], "tcp://host:8786"),
         (["run", "--lam", "-1"], "lam: expected > 0"),
         (["run", "--robot", "no-such-robot.json"], "no-such-robot.json"),
+        (["run", "--robot", "kuka"], "robot 'kuka': expected a bundled arm (hrp2, panda)"),
         (["bogus"], "invalid choice: 'bogus'"),
         (["generate", "--db", "x.npz", "--target", "1", "2"], "--target"),
         (
@@ -116,18 +117,16 @@ def test_generate_csv_into_a_folder_is_one_line(workdir, capsys, database):
     ("robot", "words"),
     [
         ([1, 2], "expected a JSON object, got list"),
-        ({"joints": ["a"] * 7}, "field 'urdf' must name the URDF file"),
-        ({"urdf": "arm.urdf", "joints": "abc"}, "field 'joints' must be a list of 7 joint names"),
-        (
-            {"urdf": "arm.urdf", "joints": ["a"] * 7, "thumb": 5},
-            "field 'thumb' must be a frame name or null, got 5",
-        ),
+        ({"joints": ["a"] * 7}, "missing field 'urdf' (or 'bundled')"),
+        ({"urdf": "arm.urdf", "joints": "abc"}, "joints: expected 7 joint names, got 'abc'"),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 7}, "urdf: cannot read"),
         (
             {"urdf": "arm.urdf", "joints": ["a"] * 7, "rest_posture": "abc"},
-            "field 'rest_posture' must be a list",
+            "rest_posture: expected 7 angles",
         ),
-        ({"urdf": "arm.urdf", "joints": ["a"] * 6}, "expected 7 arm joints, got 6"),
-        ({"urdf": "arm.urdf", "joints": ["a"] * 7, "hands": 2}, "unknown fields ['hands']"),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 6}, "joints: expected 7 joint names"),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 7, "hands": 2}, "unknown field(s) ['hands']"),
+        ({"bundled": "kuka"}, "bundled arm 'kuka' not found in pcaimit; valid: hrp2, panda"),
     ],
 )
 def test_bad_robot_json_is_one_line_naming_the_field(workdir, capsys, robot, words):
@@ -140,6 +139,27 @@ def test_bad_robot_json_is_one_line_naming_the_field(workdir, capsys, robot, wor
     nothing_written(workdir)
 
 
+def test_preflight_lists_every_problem_one_line_each_with_flag_names(workdir, capsys):
+    import time
+
+    demos = workdir / "demos"
+    demos.mkdir()
+    shutil.copy(TABLE / "demo_01.c3d", demos / "demo_01.c3d")
+    data = (TABLE / "demo_02.c3d").read_bytes()
+    (demos / "demo_02.c3d").write_bytes(data[: len(data) // 3])
+    t0 = time.perf_counter()
+    rc = main(["run", "--demos", "demos", "--max-gap", "2", "--no-track"])
+    seconds = time.perf_counter() - t0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert rc == 2 and seconds < 5, (rc, seconds)
+    assert any("demo_02.c3d" in line and "truncated" in line for line in lines), lines
+    assert any("demo_01.c3d" in line and "longer than --max-gap 2" in line for line in lines)
+    assert any(line.startswith("pcaimit: error: demonstrations: 0 usable") for line in lines)
+    assert all(line.startswith("pcaimit: error: ") for line in lines)
+    assert not any("max_gap" in line for line in lines), "messages name the flag"
+    assert not (workdir / "runs").exists() and not (workdir / "mlflow.db").exists()
+
+
 def test_empty_demo_folder(workdir, capsys):
     (workdir / "empty").mkdir()
     line = one_error_line(capsys, ["run", "--demos", "empty"])
@@ -150,7 +170,8 @@ def test_empty_demo_folder(workdir, capsys):
 def test_corrupt_capture_file_is_refused_before_anything_runs(workdir, capsys):
     demos = workdir / "demos"
     demos.mkdir()
-    shutil.copy(TABLE / "demo_01.c3d", demos / "demo_01.c3d")
+    for name in ("demo_01.c3d", "demo_03.c3d", "demo_04.c3d"):
+        shutil.copy(TABLE / name, demos / name)
     data = (TABLE / "demo_02.c3d").read_bytes()
     (demos / "demo_02.c3d").write_bytes(data[: len(data) // 3])
     line = one_error_line(capsys, ["run", "--demos", "demos", "--out", "runs"])

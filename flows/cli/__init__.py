@@ -15,6 +15,7 @@
 | ``bars`` | progress bars of a run |
 | ``generate_command`` | ``pcaimit generate`` |
 | ``compare_command`` | ``pcaimit compare`` |
+| ``segment_command`` | ``pcaimit segment``: long captures to one file per reach |
 
 Bad arguments and bad data print one line on stderr and exit with status 2, before
 anything is written. The environment (analytics off, project-local Prefect home and
@@ -54,15 +55,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .run_command import run_command as handler
         elif args.command == "generate":
             from .generate_command import generate_command as handler
+        elif args.command == "segment":
+            from .segment_command import segment_command as handler
         else:
             from .compare_command import compare_command as handler
         return handler(args)
     except UsageError as exc:
-        msg = " ".join(str(exc).split())
-        print(msg if msg.startswith("pcaimit") else f"pcaimit: error: {msg}", file=sys.stderr)
+        for line in exc.args or ("",):
+            msg = " ".join(str(line).split())
+            print(msg if msg.startswith("pcaimit") else f"pcaimit: error: {msg}", file=sys.stderr)
         return EXIT_USAGE
     except PcaimitError as exc:
-        print(f"pcaimit: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        from .run_command import flag_names
+
+        print(f"pcaimit: error: {flag_names(' '.join(str(exc).split()))}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("pcaimit: interrupted (the next run resumes from the cache)", file=sys.stderr)

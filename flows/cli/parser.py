@@ -38,7 +38,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--demos", type=Path, help="folder of capture files (default: bundled)")
     run.add_argument("--pattern", default="*.c3d", help="glob of the capture files (*.c3d)")
-    run.add_argument("--robot", type=Path, help="robot JSON: urdf, joints, frames (see README)")
+    run.add_argument(
+        "--robot",
+        default="hrp2",
+        help="a bundled arm (hrp2, panda) or a robot JSON: urdf, joints, frames (see README)",
+    )
+    run.add_argument(
+        "--max-gap",
+        type=int,
+        default=10,
+        metavar="FRAMES",
+        help="longest marker occlusion gap filled by the spline (longer ones are an error)",
+    )
+    run.add_argument(
+        "--lab-axes",
+        default="identity",
+        metavar="auto|identity|FILE",
+        help="the capture's lab axes: auto (from the trunk markers of each file), identity "
+        "(already x forward, y left, z up) or a JSON file with forward/up or a rotation",
+    )
+    run.add_argument(
+        "--retarget-iterations",
+        type=int,
+        default=100,
+        help="iterations of the Eq. A.1 minimisation per frame (the panda arm needs 400)",
+    )
     run.add_argument(
         "--marker-map", type=Path, help="JSON: labels of shoulder, elbow, wrist, thumb, pinky"
     )
@@ -83,6 +107,21 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--new-target", type=float, nargs=3, metavar=("X", "Y", "Z"))
     gen.add_argument("--csv", type=Path, help="write t, x, y, z, q_E and the joint angles")
     gen.add_argument("--rrd", type=Path, help="write a Rerun recording of the motion")
+
+    seg = sub.add_parser("segment", help="split long captures into one file per reach")
+    seg.add_argument("files", nargs="+", type=Path, help="capture files (C3D, TRC, CSV)")
+    seg.add_argument("--out", type=Path, required=True, help="folder of the reach files")
+    seg.add_argument("--marker-map", type=Path, help="JSON: labels of the five arm points")
+    seg.add_argument("--max-gap", type=int, default=10, metavar="FRAMES")
+    seg.add_argument(
+        "--rest-speed", type=float, default=0.05, help="wrist speed below which it rests [m/s]"
+    )
+    seg.add_argument(
+        "--min-rest", type=float, default=0.2, help="shortest rest between reaches [s]"
+    )
+    seg.add_argument("--min-duration", type=float, default=0.3, help="shortest reach [s]")
+    seg.add_argument("--min-distance", type=float, default=0.05, help="shortest reach path [m]")
+    seg.add_argument("--pad", type=float, default=0.1, help="rest kept before and after [s]")
 
     cmp_ = sub.add_parser("compare", help="LASA comparison with DMP, ProMP, GMR (MLflow runs)")
     cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"))

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import logging
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -31,13 +31,6 @@ def _require(modules: dict[str, str]) -> None:
         )
 
 
-def _read_json(path: Path, what: str) -> Any:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"{path}: cannot read the {what} JSON ({exc})") from None
-
-
 def _marker_map(path: Path | None) -> Any:
     """The marker map of ``--marker-map`` (default :data:`DEFAULT_MARKER_MAP`)."""
     from pcaimit.mocap import DEFAULT_MARKER_MAP, load_marker_map
@@ -45,16 +38,31 @@ def _marker_map(path: Path | None) -> Any:
     return DEFAULT_MARKER_MAP if path is None else load_marker_map(path)
 
 
+#: Python settings named in library messages -> the flag that sets them.
+FLAG_OF = {"max_gap": "--max-gap", "RetargetConfig.iterations": "--retarget-iterations"}
+
+
+def flag_names(text: str) -> str:
+    """A library message with the Python settings it names replaced by their flags."""
+    for name, flag in FLAG_OF.items():
+        text = text.replace(f"{name} = ", f"{flag} ").replace(name, flag)
+    return text
+
+
 def pipeline_configs(args: argparse.Namespace) -> list[Any]:
-    """Validated :class:`~pcaimit_flows.config.PipelineConfig` per ``--case``.
+    """Validated :class:`~pcaimit_flows.config.PipelineConfig` per ``--case``, after the
+    preflight of every input (:func:`pcaimit.case_study.preflight`).
 
     Raises:
-        UsageError, PcaimitError: a bad argument or bad input (one line, exit status 2).
+        UsageError: a bad argument, or the preflight's problems (one line each).
+        PcaimitError: a bad robot, marker map or workspace file (one line).
     """
-    from pcaimit.atomic_write import check_writable_folder
-    from pcaimit.case_study import read_demonstrations
+    from dataclasses import replace
+
+    from pcaimit.case_study import preflight
     from pcaimit.database import OnlineSettings
     from pcaimit.evolution import EvolutionConfig
+    from pcaimit.retargeting import RetargetConfig
     from pcaimit.workspace import load_workspace
 
     from ..config import PipelineConfig, RobotSpec
@@ -73,12 +81,13 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     }
     evolution = EvolutionConfig(method=args.method, **changes)
     online = OnlineSettings(n_components=args.online_components, prior=args.online_prior)
-    robot = RobotSpec()
-    if args.robot is not None:
-        raw = _read_json(args.robot, "robot")
-        robot = RobotSpec.from_dict(raw, base=args.robot.parent, source=str(args.robot))
-    robot.build()  # a misspelt joint or frame fails here, before any server starts
+    retargeting = replace(
+        RetargetConfig(), max_gap=args.max_gap, iterations=args.retarget_iterations
+    )
+    robot = RobotSpec.parse(args.robot)
+    arm = robot.build()  # a misspelt joint or frame fails here, before any server starts
     marker_map = _marker_map(args.marker_map)
+    lab_axes = None if args.lab_axes == "identity" else args.lab_axes
     if len(args.case) > 1 and args.demos is not None:
         raise UsageError("pcaimit run: error: --demos needs a single --case")
     configs = []
@@ -89,6 +98,8 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             demos_dir=args.demos,
             pattern=args.pattern,
             evolution=evolution,
+            retargeting=retargeting,
+            lab_axes=lab_axes,
             online=online,
             robot=robot,
             marker_map=marker_map,
@@ -99,8 +110,21 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             track=not args.no_track,
             record=not args.no_record,
         )
-        read_demonstrations(cfg.demo_files(), cfg.marker_map)
-        check_writable_folder(cfg.outputs)
+        report = preflight(
+            cfg.demo_files(),
+            case=case,
+            arm=arm,
+            out_dir=cfg.outputs,
+            marker_map=marker_map,
+            max_gap=args.max_gap,
+            lab_axes=lab_axes,
+            config=evolution,
+        )
+        if not report.ok:
+            raise UsageError(*(flag_names(p.line()) for p in report.problems))
+        axes = sorted({f.lab_axes for f in report.files if f.lab_axes})
+        for text in axes:
+            print(f"[{cfg.name}] lab axes {text}", file=sys.stderr)
         configs.append(cfg)
     return configs
 
@@ -151,12 +175,13 @@ def run_command(args: argparse.Namespace) -> int:
     configs = pipeline_configs(args)
     if any(c.track for c in configs):
         quiet_mlflow()
-    from ..environment import prefect_server
+    from ..environment import prefect_server, route_prefect_console_to_log
     from ..pipeline import run_pipeline
     from ..progress import observe
     from ..runners import make_task_runner
     from .bars import Bars
 
+    route_prefect_console_to_log()
     with prefect_server():
         logging.getLogger("distributed").setLevel(logging.WARNING)
         for cfg in configs:

@@ -22,6 +22,7 @@ from pcaimit.case_study.demonstrations import (
     find_capture_files,
     read_demonstrations,
     retarget_demonstrations,
+    retarget_recording,
 )
 from pcaimit.case_study.online_check import OnlineCheck, online_check, random_targets
 from pcaimit.case_study.outputs import CaseOutputs, case_report, write_case_outputs
@@ -60,6 +61,7 @@ __all__ = [
     "random_targets",
     "read_demonstrations",
     "retarget_demonstrations",
+    "retarget_recording",
     "run_case",
     "set_up_case",
     "write_case_outputs",

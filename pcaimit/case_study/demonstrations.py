@@ -10,6 +10,7 @@ cost every primitive of the database has.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -18,10 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.bundled_data import bundled_path
-from pcaimit.errors import TooFewDemonstrationsError
+from pcaimit.errors import RetargetingError, TooFewDemonstrationsError, UnreachableTargetError
 from pcaimit.evolution import Primitive
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap, MarkerSet, read_markers
-from pcaimit.retargeting import RetargetConfig, RetargetedDemo, retarget
+from pcaimit.retargeting import RetargetConfig, RetargetedDemo, choose_lab_axes, retarget
 from pcaimit.robot import Arm
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "find_capture_files",
     "read_demonstrations",
     "retarget_demonstrations",
+    "retarget_recording",
 ]
 
 #: A ``map``-like callable (the builtin, ``executor.map``, a Prefect or Dask map).
@@ -80,28 +82,54 @@ def read_demonstrations(
     return out
 
 
+def retarget_recording(
+    markers: MarkerSet,
+    arm: Arm,
+    *,
+    marker_map: MarkerMap = DEFAULT_MARKER_MAP,
+    config: RetargetConfig | None = None,
+    lab_axes: str | Path | None = None,
+) -> RetargetedDemo:
+    """:func:`pcaimit.retargeting.retarget` of one recording, with its own lab axes.
+
+    Args:
+        lab_axes: ``"auto"`` (from this recording's trunk markers), ``"identity"`` or a JSON
+            file (:func:`pcaimit.retargeting.choose_lab_axes`), replacing
+            ``config.base_from_lab``; ``None`` keeps ``config`` as it is.
+    """
+    config = RetargetConfig() if config is None else config
+    if lab_axes is not None:
+        axes = choose_lab_axes(lab_axes, markers)
+        config = replace(config, base_from_lab=axes.as_config())
+    return retarget(markers, arm, marker_map=marker_map, config=config)
+
+
 def retarget_demonstrations(
     recordings: Sequence[MarkerSet],
     arm: Arm,
     *,
     marker_map: MarkerMap = DEFAULT_MARKER_MAP,
     config: RetargetConfig | None = None,
+    lab_axes: str | Path | None = None,
     map_fn: Mapper | None = None,
 ) -> tuple[RetargetedDemo, ...]:
-    """Retarget every recording to the robot (:func:`pcaimit.retargeting.retarget`).
+    """Retarget every recording to the robot (:func:`retarget_recording`).
 
     Args:
         recordings: the read capture files (:func:`read_demonstrations`).
         arm: the robot.
         marker_map: labels of the five arm points.
         config: retargeting settings; default ``RetargetConfig()``.
+        lab_axes: the lab axes of each recording (:func:`retarget_recording`).
         map_fn: a ``map``-like callable for the recordings (independent of each other);
             default the builtin ``map``.
 
     Returns:
         the retargeted demonstrations, in the order of ``recordings``.
     """
-    work = partial(retarget, arm=arm, marker_map=marker_map, config=config)
+    work = partial(
+        retarget_recording, arm=arm, marker_map=marker_map, config=config, lab_axes=lab_axes
+    )
     mapper: Any = map if map_fn is None else map_fn
     return tuple(mapper(work, recordings))
 
@@ -111,7 +139,15 @@ def demonstration_primitives(demos: Sequence[RetargetedDemo], arm: Arm) -> tuple
     held, as for every offspring), so that all torque costs are computed the same way."""
     out = []
     for d in demos:
-        q = arm.ik(d.p, arm.rest_posture)
+        try:
+            q = arm.ik(d.p, arm.rest_posture)
+        except UnreachableTargetError as exc:
+            raise RetargetingError(
+                f"{d.source}: the retargeted motion cannot be followed with the wrist joints "
+                f"held at rest, as every primitive is ({exc}); the recording is outside what "
+                "this arm does in the case study (check --lab-axes and the marker map, or "
+                "leave this file out)"
+            ) from None
         out.append(
             Primitive(
                 p=np.array(d.p),

@@ -17,13 +17,12 @@ and the database stays empty; one demonstration cannot make a database.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from pcaimit.errors import PcaimitError
+from pcaimit.atomic_write import check_writable_folder
+from pcaimit.errors import OutputError, PcaimitError
 from pcaimit.evolution import EvolutionConfig
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap, read_markers
 from pcaimit.mocap.gap_filling import EdgePolicy, _gap_error, find_gaps
@@ -142,20 +141,10 @@ def _strip(exc: Exception, path: Path) -> str:
 
 
 def _check_output(out_dir: Path) -> Problem | None:
-    target = out_dir
-    while not target.exists():
-        if target.parent == target:
-            break
-        target = target.parent
-    if target.exists() and not target.is_dir():
-        return Problem(str(out_dir), None, f"{target} exists and is not a folder")
     try:
-        with tempfile.NamedTemporaryFile(dir=target, prefix=".pcaimit-preflight-"):
-            pass
-    except OSError as exc:
-        return Problem(str(out_dir), None, f"cannot write in {target} ({exc.strerror})")
-    if not os.access(target, os.W_OK):  # pragma: no cover - covered by the write above
-        return Problem(str(out_dir), None, f"cannot write in {target}")
+        check_writable_folder(out_dir)
+    except OutputError as exc:
+        return Problem(str(out_dir), None, exc.problem)
     return None
 
 
