@@ -326,3 +326,31 @@ def test_fingerprint_is_content_not_layout():
     assert fingerprint(partial(np.add, 1.0)) == fingerprint(partial(np.add, 1.0))
     assert fingerprint(partial(np.add, 1.0)) != fingerprint(partial(np.add, 2.0))
     assert fingerprint(partial(np.add, 1.0)) != fingerprint(partial(np.subtract, 1.0))
+
+
+@pytest.mark.pipeline
+def test_run_with_the_panda_arm_uses_the_table_case_placed_for_it(workdir, capsys):
+    rc = main(
+        [
+            "run",
+            "--robot",
+            "panda",
+            "--case",
+            "table",
+            "--max-generations",
+            "1",
+            "--max-iterations",
+            "2",
+            "--n-check",
+            "5",
+            "--no-track",
+            "--no-record",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "workspace table_panda: the table case placed in reach of panda" in out
+    db = MotionDatabase.load(
+        workdir / "runs" / "table_panda" / "database.npz", Arm.bundled("panda")
+    )
+    assert db.arm.name == Arm.bundled("panda").name and len(db.clusters) > 0

@@ -60,8 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--retarget-iterations",
         type=int,
-        default=100,
-        help="iterations of the Eq. A.1 minimisation per frame (the panda arm needs 400)",
+        default=400,
+        help="most iterations of the Eq. A.1 minimisation per frame",
     )
     run.add_argument(
         "--marker-map", type=Path, help="JSON: labels of shoulder, elbow, wrist, thumb, pinky"

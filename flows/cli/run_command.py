@@ -63,7 +63,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     from pcaimit.database import OnlineSettings
     from pcaimit.evolution import EvolutionConfig
     from pcaimit.retargeting import RetargetConfig
-    from pcaimit.workspace import load_workspace
+    from pcaimit.workspace import case_for_arm, load_workspace
 
     from ..config import PipelineConfig, RobotSpec
     from ..runners import make_task_runner
@@ -91,7 +91,10 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     if len(args.case) > 1 and args.demos is not None:
         raise UsageError("pcaimit run: error: --demos needs a single --case")
     configs = []
-    for case in args.case:
+    for asked in args.case:
+        case = asked if robot.file is not None else case_for_arm(asked, robot.name)
+        if case != asked:
+            print(f"[{asked}] workspace {case}: the {asked} case placed in reach of {robot.name}")
         load_workspace(case)
         cfg = PipelineConfig(
             case=case,

@@ -59,7 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--retarget-iterations",
         type=int,
         default=RetargetConfig().iterations,
-        help="iterations of the Eq. A.1 minimisation per frame (panda: 400)",
+        help="most iterations of the Eq. A.1 minimisation per frame",
     )
     args = parser.parse_args(argv)
     config = EvolutionConfig(method=args.method, max_generations=args.max_generations)

@@ -14,7 +14,7 @@ from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import NameNotFoundError, WorkspaceFormatError
 from pcaimit.workspace.regions import Box, Workspace
 
-__all__ = ["CASES_DIR", "case_names", "load_workspace"]
+__all__ = ["CASES_DIR", "case_for_arm", "case_names", "load_workspace"]
 
 CASES_DIR = bundled_path("workspaces")
 
@@ -23,6 +23,18 @@ def case_names() -> tuple[str, ...]:
     """Names of the bundled cases, sorted (``("shelf", "table", "table_panda")``; the last
     is the table case placed for ``Arm.bundled("panda")``)."""
     return tuple(sorted(p.stem for p in CASES_DIR.glob("*.json")))
+
+
+def case_for_arm(case: str, arm_name: str) -> str:
+    """The bundled case placed for an arm: ``"<case>_<arm>"`` (``"table_panda"``) when it
+    exists, else ``case`` (a workspace file, or a case in reach of the default arm).
+
+    Args:
+        case: a bundled case name or a workspace JSON file.
+        arm_name: the bundled arm's registry name (``"hrp2"``, ``"panda"``).
+    """
+    placed = f"{case}_{arm_name}"
+    return placed if placed in case_names() else case
 
 
 def load_workspace(case: str | Path) -> Workspace:
