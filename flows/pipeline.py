@@ -35,6 +35,7 @@ from pcaimit.case_study import (
     write_case_outputs,
 )
 from pcaimit.evolution import GenerationReport, Population
+from pcaimit.robot.arm import DEFAULT_URDF
 from pcaimit.workspace import load_workspace
 
 from .config import PipelineConfig
@@ -204,7 +205,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             if config.record:
                 from .recording import record_run
 
-                names.append(record_run(result, staging / "review.rrd", seed=config.seed).name)
+                urdf = config.robot.urdf if config.robot.urdf is not None else DEFAULT_URDF
+                rrd = record_run(result, staging / "review.rrd", seed=config.seed, urdf=urdf)
+                names.append(rrd.name)
         published = {name: config.outputs / name for name in names}
         outputs = replace(outputs, files={n: published[n] for n in outputs.files})
         observer.advance("outputs")

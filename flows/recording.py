@@ -1,32 +1,37 @@
 """Rerun recordings: the review of a pipeline run, and a single generated motion.
 
 ``rerun runs/<case>/review.rrd`` replays a run: the workspace (region boxes, the table or
-shelf), the condition sets coloured by state on the ``generation`` timeline (red
-unreachable, grey empty, green filled, orange filled or improved in that generation), the
-demonstrations, each generation's primitives, the torque curve (Fig. 4.3), and generated
-motions of the arm (shoulder-elbow-wrist-hand line strips) animated on the ``time``
-timeline. Files are written to a temporary name and renamed when the stream is closed
-(the footer is written on close), so a reader never sees half a recording.
+shelf) in the arm's z-up base frame, the condition sets coloured by state on the
+``generation`` timeline (red unreachable, grey empty, green filled, orange filled or
+improved in that generation), the demonstrations, each generation's primitives, the torque
+curve (Fig. 4.3), and generated motions of the arm on the ``time`` timeline: the arm drawn
+from its URDF (its ``<visual>`` geometry, through :mod:`rerun.urdf`) and animated with the
+motion's joint trajectory. Whole trajectories are sent as columns (:func:`rerun.send_columns`,
+one call per joint), not frame by frame. Files are written to a temporary name and renamed
+when the stream is closed (the footer is written on close), so a reader never sees half a
+recording.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
+from rerun.urdf import UrdfTree
 
 from pcaimit.atomic_write import write_atomic_path
 from pcaimit.case_study import CaseStudyResult, random_targets
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import Motion
 from pcaimit.robot import Arm
+from pcaimit.robot.arm import DEFAULT_URDF
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["APP_ID", "arm_chain", "blueprint", "record_motion", "record_run"]
+__all__ = ["APP_ID", "arm_chain", "blueprint", "log_arm_motion", "record_motion", "record_run"]
 
 APP_ID = "pcaimit"
 
@@ -37,16 +42,30 @@ _ORANGE = (255, 140, 0)
 _BLUE = (38, 110, 220)
 _BROWN = (139, 90, 43)
 
+#: The transform frame of the ``world`` entity (Rerun's implicit, entity-derived frame).
+_WORLD_FRAME = "tf#/world"
 
-def blueprint() -> rrb.Blueprint:
-    """The layout: the 3D scene beside the torque curve and the coverage."""
+
+def blueprint(*, motion: bool = False) -> rrb.Blueprint:
+    """The layout: the 3D scene beside the plots.
+
+    Args:
+        motion: the layout of one generated motion (3D scene and the elbow elevation angle
+            q_E) instead of a run's review (3D scene, the torque curve of Fig. 4.3 and the
+            coverage).
+    """
+    plots = (
+        [rrb.TimeSeriesView(origin="plots/elbow", name="elbow elevation angle q_E [rad]")]
+        if motion
+        else [
+            rrb.TimeSeriesView(origin="plots/torque", name="average torque cost (Fig. 4.3)"),
+            rrb.TimeSeriesView(origin="plots/coverage", name="coverage of the condition sets"),
+        ]
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="world", name="workspace and motions"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="plots/torque", name="average torque cost (Fig. 4.3)"),
-                rrb.TimeSeriesView(origin="plots/coverage", name="coverage of the condition sets"),
-            ),
+            rrb.Vertical(*plots),
             column_shares=[3, 2],
         ),
         collapse_panels=False,
@@ -68,6 +87,8 @@ def arm_chain(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _log_workspace(rec: rr.RecordingStream, workspace: Workspace) -> None:
+    # the arm's base frame: x forward, y left, z up (data/robots/README.md)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     b = workspace.region_bounds
     half = np.maximum(0.5 * (b[:, 1] - b[:, 0]), 1e-3)
     rec.log(
@@ -95,44 +116,97 @@ def _log_workspace(rec: rr.RecordingStream, workspace: Workspace) -> None:
             ),
             static=True,
         )
+
+
+def _log_urdf(rec: rr.RecordingStream, urdf: Path, entity: str) -> UrdfTree:
+    """The arm's URDF under ``entity`` (static), its root link attached to ``world``.
+
+    Each arm gets its own frame names (``<entity>/<link>``) and its own static-transform
+    entity, so that several arms can move independently in one recording.
+    """
+    prefix = f"{entity}/"
+    tree = UrdfTree.from_file_path(
+        urdf,
+        entity_path_prefix=entity,
+        frame_prefix=prefix,
+        static_transform_entity_path=f"/{entity}/urdf_static",
+    )
+    tree.log_to_recording(rec)
     rec.log(
-        "world/shoulder",
-        rr.Points3D([[0.0, 0.0, 0.0]], radii=0.02, labels=["shoulder"]),
+        f"{entity}/base",
+        rr.Transform3D(parent_frame=_WORLD_FRAME, child_frame=prefix + tree.root_link().name),
         static=True,
     )
+    return tree
 
 
-def _log_motion(
-    rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm, color: Sequence[int]
+def log_arm_motion(
+    rec: rr.RecordingStream,
+    entity: str,
+    motion: Motion,
+    joint_names: Sequence[str],
+    urdf: Path,
+    color: Sequence[int],
 ) -> None:
-    chain = arm_chain(arm, motion.q)
-    rec.log(f"{entity}/wrist_path", rr.LineStrips3D([motion.p[:, :3]], colors=[color]), static=True)
+    """One motion: the wrist path and target (static), and the arm of ``urdf`` animated with
+    ``motion.q`` on the ``time`` timeline, one :func:`rerun.send_columns` call per joint.
+
+    Args:
+        rec: the recording.
+        entity: entity path of the motion (``world/...``).
+        motion: the motion, ``t`` shape ``(n_steps,)`` in [s], ``q`` shape ``(n_steps, 7)``
+            in [rad] (NaN rows, frames the arm cannot reach, are left out: the arm holds
+            its last pose).
+        joint_names: the URDF joints of the 7 columns of ``motion.q``.
+        urdf: the arm's URDF, with ``<visual>`` geometry.
+        color: RGB of the wrist path and target.
+    """
+    rec.log(
+        f"{entity}/wrist_path",
+        rr.LineStrips3D([motion.p[:, :3]], colors=[color], radii=0.003),
+        static=True,
+    )
     rec.log(
         f"{entity}/target",
         rr.Points3D([motion.p[-1, :3]], radii=0.015, colors=[color]),
         static=True,
     )
-    for k, t in enumerate(motion.t):
-        rec.set_time("time", duration=float(t))
-        if np.isfinite(chain[k]).all():
-            rec.log(f"{entity}/arm", rr.LineStrips3D([chain[k]], colors=[color], radii=0.008))
-            rec.log(f"{entity}/joints", rr.Points3D(chain[k], radii=0.015, colors=[color]))
-        else:
-            rec.log(f"{entity}/arm", rr.Clear(recursive=False))
-    rec.reset_time()
+    tree = _log_urdf(rec, urdf, f"{entity}/arm")
+    good = np.isfinite(motion.q).all(axis=1)
+    if not good.any():
+        return
+    time = rr.TimeColumn("time", duration=np.asarray(motion.t, dtype=np.float64)[good])
+    for k, name in enumerate(joint_names):
+        joint = tree.get_joint_by_name(name)
+        if joint is None:
+            continue
+        rec.send_columns(
+            f"{entity}/arm/joints/{name}",
+            indexes=[time],
+            columns=joint.compute_transform_columns(motion.q[good, k], clamp=False),
+        )
 
 
-def _save(path: Path, app_id: str, recording_id: str, write: object) -> Path:
+def _save(
+    path: Path, recording_id: str, write: Callable[[rr.RecordingStream], None], *, motion: bool
+) -> Path:
     def to_path(tmp: Path) -> None:
         # the file footer is written when the stream closes, so close it before the rename
-        with rr.RecordingStream(app_id, recording_id=recording_id) as rec:
-            rec.save(tmp, default_blueprint=blueprint())
-            write(rec)  # type: ignore[operator]
+        with rr.RecordingStream(APP_ID, recording_id=recording_id) as rec:
+            rec.save(tmp, default_blueprint=blueprint(motion=motion))
+            write(rec)
 
     return write_atomic_path(path, to_path)
 
 
-def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions: int = 3) -> Path:
+def record_run(
+    result: CaseStudyResult,
+    path: Path,
+    *,
+    seed: int = 0,
+    n_motions: int = 3,
+    urdf: Path = DEFAULT_URDF,
+) -> Path:
     """Write the review recording of a pipeline run (see the module docstring).
 
     Args:
@@ -140,9 +214,9 @@ def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions:
         path: the ``.rrd`` file.
         seed: seed of the random targets of the generated motions.
         n_motions: generated motions to animate.
+        urdf: the URDF of the run's arm (drawn in the viewer).
     """
     db = result.database
-    arm = db.arm
     cs = result.condition_sets
     kept = np.flatnonzero(cs.reachable)
 
@@ -190,9 +264,22 @@ def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions:
                 )
             else:
                 rec.log("world/primitives", rr.Clear(recursive=False))
-            rec.log("plots/torque/average", rr.Scalars(pop.average_cost))
-            rec.log("plots/coverage/fraction", rr.Scalars(pop.coverage))
         rec.reset_time()
+        generations = rr.TimeColumn(
+            "generation", sequence=[pop.generation for pop in result.evolution.history]
+        )
+        rec.send_columns(
+            "plots/torque/average",
+            indexes=[generations],
+            columns=rr.Scalars.columns(
+                scalars=[pop.average_cost for pop in result.evolution.history]
+            ),
+        )
+        rec.send_columns(
+            "plots/coverage/fraction",
+            indexes=[generations],
+            columns=rr.Scalars.columns(scalars=[pop.coverage for pop in result.evolution.history]),
+        )
         rec.log(
             "plots/torque/average",
             rr.SeriesLines(names="average torque cost [N^2 m^2 s]"),
@@ -203,9 +290,16 @@ def record_run(result: CaseStudyResult, path: Path, *, seed: int = 0, n_motions:
         palette = [(200, 30, 30), (30, 130, 200), (120, 60, 180), (20, 150, 120)]
         for k, x in enumerate(targets):
             motion = db.generate(x)
-            _log_motion(rec, f"world/motions/m{k}", motion, arm, palette[k % len(palette)])
+            log_arm_motion(
+                rec,
+                f"world/motions/m{k}",
+                motion,
+                db.arm.joint_names,
+                urdf,
+                palette[k % len(palette)],
+            )
 
-    return _save(path, APP_ID, f"{result.case}-review", write)
+    return _save(path, f"{result.case}-review", write, motion=False)
 
 
 def record_motion(
@@ -215,6 +309,7 @@ def record_motion(
     *,
     first: Motion | None = None,
     change_at: float | None = None,
+    urdf: Path = DEFAULT_URDF,
 ) -> Path:
     """Write one generated motion (and, after re-planning, the motion it replaced).
 
@@ -224,6 +319,7 @@ def record_motion(
         path: the ``.rrd`` file.
         first: the original motion when ``motion`` is a re-planned one (drawn faint).
         change_at: the re-planning instant in [s].
+        urdf: the URDF of the database's arm (drawn in the viewer).
     """
 
     def write(rec: rr.RecordingStream) -> None:
@@ -251,10 +347,12 @@ def record_motion(
                 ),
                 static=True,
             )
-        _log_motion(rec, "world/motion", motion, db.arm, _RED)
-        for k, t in enumerate(motion.t):
-            rec.set_time("time", duration=float(t))
-            rec.log("plots/torque/q_E", rr.Scalars(float(motion.p[k, 3])))
-        rec.reset_time()
+        log_arm_motion(rec, "world/motion", motion, db.arm.joint_names, urdf, _RED)
+        rec.send_columns(
+            "plots/elbow/q_E",
+            indexes=[rr.TimeColumn("time", duration=np.asarray(motion.t, dtype=np.float64))],
+            columns=rr.Scalars.columns(scalars=np.asarray(motion.p[:, 3], dtype=np.float64)),
+        )
+        rec.log("plots/elbow/q_E", rr.SeriesLines(names="q_E [rad]"), static=True)
 
-    return _save(path, APP_ID, "generated-motion", write)
+    return _save(path, "generated-motion", write, motion=True)

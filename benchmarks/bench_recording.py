@@ -1,0 +1,91 @@
+"""Writing one generated motion to a Rerun recording: frame by frame against columns (issue 14).
+
+The review recording animates generated motions of the arm. Before issue 14 each frame was
+logged with its own ``set_time`` + ``log`` calls (a 4-point line strip of shoulder, elbow,
+wrist and hand and its joints, 2 ``log`` calls per frame); now the arm is drawn from its
+URDF and each joint's whole trajectory goes out in one :func:`rerun.send_columns` call
+(:func:`pcaimit_flows.recording.log_arm_motion`). Both write to an ``.rrd`` file; the table
+gives the median over ``--repeats`` runs of the logging of one motion (the URDF's static
+geometry included in the column variant, the file's opening and closing excluded).
+
+    python benchmarks/bench_recording.py [--repeats 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from pcaimit.case_study import bundled_demo_folder, common_start
+from pcaimit.database import MotionDatabase
+from pcaimit.database.motion_database import Motion
+from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.robot import Arm
+from pcaimit.robot.arm import DEFAULT_URDF
+from pcaimit.workspace import load_workspace
+from pcaimit_flows.recording import arm_chain, log_arm_motion
+
+
+def frame_by_frame(rec: rr.RecordingStream, motion: Motion, arm: Arm) -> None:
+    """The recording before issue 14: one ``set_time`` and two ``log`` calls per frame."""
+    chain = arm_chain(arm, motion.q)
+    for k, t in enumerate(motion.t):
+        rec.set_time("time", duration=float(t))
+        rec.log("world/motion/arm", rr.LineStrips3D([chain[k]], radii=0.008))
+        rec.log("world/motion/joints", rr.Points3D(chain[k], radii=0.015))
+    rec.reset_time()
+
+
+def columns(rec: rr.RecordingStream, motion: Motion, arm: Arm) -> None:
+    """Now: the URDF arm, one ``send_columns`` per joint."""
+    log_arm_motion(rec, "world/motion", motion, arm.joint_names, DEFAULT_URDF, (200, 30, 30))
+
+
+def time_it(write, motion: Motion, arm: Arm, folder: Path, repeats: int) -> list[float]:
+    times = []
+    for i in range(repeats):
+        with rr.RecordingStream("bench", recording_id=f"r{i}") as rec:
+            rec.save(folder / f"{write.__name__}-{i}.rrd")
+            t0 = time.perf_counter()
+            write(rec, motion, arm)
+            rec.flush()
+            times.append(time.perf_counter() - t0)
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=20)
+    args = parser.parse_args()
+    arm = Arm.default()
+    demos = retarget_folder(bundled_demo_folder("table"), arm)
+    db = MotionDatabase.from_primitives(
+        np.stack([d.p for d in demos]),
+        load_workspace("table"),
+        start=common_start(demos),
+        dt=demos[0].dt,
+        arm=arm,
+    )
+    motion = db.generate(np.array([0.35, -0.15, -0.25]))
+    print(f"one motion of {len(motion.t)} steps, median of {args.repeats} runs, rerun-sdk {rr.__version__}")
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = {
+            "frame by frame (before)": time_it(frame_by_frame, motion, arm, Path(tmp), args.repeats),
+            "send_columns + URDF (now)": time_it(columns, motion, arm, Path(tmp), args.repeats),
+        }
+    before = statistics.median(rows["frame by frame (before)"])
+    print(f"{'method':<28} | {'median [ms]':>11} | {'min [ms]':>8} | {'speed-up':>8}")
+    print(f"{'-' * 28}-|-{'-' * 11}-|-{'-' * 8}-|-{'-' * 8}")
+    for name, times in rows.items():
+        med = statistics.median(times)
+        print(f"{name:<28} | {1e3 * med:>11.1f} | {1e3 * min(times):>8.1f} | {before / med:>7.1f}x")
+
+
+if __name__ == "__main__":
+    main()
