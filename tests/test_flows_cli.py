@@ -13,7 +13,7 @@ from pcaimit_flows.cli import main
 
 from pcaimit.case_study import bundled_demo_folder
 from pcaimit.database import MotionDatabase
-from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.workspace import load_workspace
 

@@ -176,10 +176,13 @@ def test_misspelt_joint_lists_valid_names() -> None:
             DEFAULT_URDF, joints=joints, shoulder="shoulder", elbow="elbow", wrist="wrist"
         )
     assert str(info.value) == (
-        "joint 'r_elbow_pich' is not a joint of the model; valid joint names: r_elbow_pitch, "
+        "joint 'r_elbow_pich' not found in the model; valid: r_elbow_pitch, "
         "r_shoulder_pitch, r_shoulder_roll, r_shoulder_yaw, r_wrist_pitch, r_wrist_roll, "
         "r_wrist_yaw"
     )
+    err = info.value
+    assert (err.kind, err.name, err.where) == ("joint", "r_elbow_pich", "the model")
+    assert "r_elbow_pitch" in err.valid and "r_elbow_pich" not in err.valid
 
 
 def test_misspelt_frame_lists_valid_names(second_arm_path: Path) -> None:
@@ -188,8 +191,9 @@ def test_misspelt_frame_lists_valid_names(second_arm_path: Path) -> None:
             second_arm_path, joints=SECOND_JOINTS, shoulder="sh_c", elbow="el_c", wrist="wr_C"
         )
     message = str(info.value)
-    assert message.startswith("wrist frame 'wr_C' is not a frame of the model; valid frame names: ")
+    assert message.startswith("wrist frame 'wr_C' not found in the model; valid: ")
     assert ", wr_c," in message and "el_c" in message
+    assert info.value.kind == "wrist frame" and "wr_c" in info.value.valid
 
 
 def test_unknown_point() -> None:
@@ -199,9 +203,9 @@ def test_unknown_point() -> None:
     with pytest.raises(NameNotFoundError) as info:
         arm.position(np.zeros(7), "thumb")
     assert str(info.value) == (
-        "point 'thumb' is not defined for arm 'hrp2_right_arm'; valid points: shoulder, "
-        "elbow, wrist"
+        "point 'thumb' not found in arm 'hrp2_right_arm'; valid: shoulder, elbow, wrist"
     )
+    assert info.value.valid == ("shoulder", "elbow", "wrist")
 
 
 def test_structure_errors() -> None:
@@ -252,3 +256,32 @@ def test_arm_pickles_for_process_pools():
     np.testing.assert_array_equal(clone.augmented(q), arm.augmented(q))
     assert clone.torque_cost(q, 0.02) == arm.torque_cost(q, 0.02)
     assert clone.joint_names == arm.joint_names and clone.name == arm.name
+
+
+def test_digest_identifies_the_arm(second_arm: Arm, second_arm_path: Path) -> None:
+    import pickle
+    import subprocess
+    import sys
+
+    arm = Arm.default()
+    digest = arm.digest()
+    assert len(digest) == 64 and int(digest, 16) >= 0
+    assert Arm.default().digest() == digest
+    assert pickle.loads(pickle.dumps(arm)).digest() == digest
+    # the same in a fresh process (a cache key must not depend on memory addresses)
+    code = "from pcaimit.robot import Arm; print(Arm.default().digest())"
+    fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert fresh.stdout.strip() == digest
+    # every defining part changes it
+    model, frame_ids, rest, name = arm.__reduce__()[1]
+    moved = rest.copy()
+    moved[3] -= 0.1
+    assert Arm(model, frame_ids, rest_posture=moved, name=name).digest() != digest
+    assert Arm(model, frame_ids, rest_posture=rest, name=name).digest() == digest
+    assert Arm(model, frame_ids, rest_posture=rest, name="other").digest() != digest
+    fewer = {k: v for k, v in frame_ids.items() if k != "thumb"}
+    assert Arm(model, fewer, rest_posture=rest, name=name).digest() != digest
+    limited = model.copy()
+    limited.upperPositionLimit[0] -= 0.01
+    assert Arm(limited, frame_ids, rest_posture=rest, name=name).digest() != digest
+    assert second_arm.digest() != digest

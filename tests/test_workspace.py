@@ -7,7 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from pcaimit import InvalidValueError, NameNotFoundError, PcaimitError, TargetOutsideWorkspaceError
+from pcaimit import (
+    InvalidValueError,
+    NameNotFoundError,
+    TargetOutsideWorkspaceError,
+    WorkspaceFormatError,
+)
 from pcaimit.workspace import Workspace, case_names, find_condition_sets, load_workspace
 
 
@@ -61,12 +66,15 @@ def test_target_outside_the_workspace():
         ws.region_of([0.3, 0.05, 0.05])
     region, outside = ws.region_of([0.3, 0.05, 0.05], nearest=True)
     assert outside and region == ws.regions_containing([0.2, 0.05, 0.05])[0]
-    assert ws.region_of([0.05, 0.05, 0.05]) == (0, False)
+    inside = ws.region_of([0.05, 0.05, 0.05])
+    assert inside == (0, False) and inside.region == 0 and inside.outside is False
 
 
 def test_condition_points_are_the_unique_corners_and_centres():
     ws = Workspace("box", (0.0, 0.0, 0.0), (0.2, 0.3, 0.1))
-    xyz, is_centre = ws.condition_points()
+    points = ws.condition_points()
+    xyz, is_centre = points
+    assert points.xyz is xyz and points.is_centre is is_centre
     assert len(xyz) == 3 * 4 * 2 + 6 and is_centre.sum() == 6
     assert len(np.unique(np.round(xyz, 9), axis=0)) == len(xyz)
     plane = load_workspace("table")
@@ -110,14 +118,17 @@ def test_bad_workspaces_and_files(tmp_path):
         Workspace("w", (0, 0, 0), (0.25, 0.1, 0.1))
     with pytest.raises(InvalidValueError, match="is below lower"):
         Workspace("w", (0, 0, 0), (-0.1, 0.1, 0.1))
-    with pytest.raises(
-        NameNotFoundError, match="workspace case 'desk' not found; bundled cases: shelf, table"
-    ):
+    with pytest.raises(NameNotFoundError) as info:
         load_workspace("desk")
+    assert str(info.value) == "workspace case 'desk' not found; valid: shelf, table"
+    assert info.value.valid == ("shelf", "table")
     bad = tmp_path / "w.json"
     bad.write_text(json.dumps({"name": "w", "lower": [0, 0, 0]}))
-    with pytest.raises(PcaimitError, match=r"w.json: missing field 'upper'"):
+    with pytest.raises(WorkspaceFormatError) as info:
         load_workspace(bad)
+    assert str(info.value) == f"{bad}: missing field 'upper'"
+    assert (info.value.path, info.value.field) == (bad, "upper")
+    assert isinstance(info.value, ValueError)
     bad.write_text("{not json")
-    with pytest.raises(PcaimitError, match="w.json: cannot read the workspace file"):
+    with pytest.raises(WorkspaceFormatError, match="w.json: cannot read the workspace file"):
         load_workspace(bad)
