@@ -6,7 +6,8 @@ wrist and hand and its joints, 2 ``log`` calls per frame); now the arm is drawn 
 URDF and each joint's whole trajectory goes out in one :func:`rerun.send_columns` call
 (:func:`pcaimit_flows.recording.log_arm_motion`). Both write to an ``.rrd`` file; the table
 gives the median over ``--repeats`` runs of the logging of one motion (the URDF's static
-geometry included in the column variant, the file's opening and closing excluded).
+geometry included in the second row; the third row is the trajectory alone, the URDF
+geometry logged once per file, as for a recording of many motions of one arm).
 
     python benchmarks/bench_recording.py [--repeats 20]
 """
@@ -21,41 +22,65 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+from pcaimit_flows.recording import arm_chain, log_arm_motion, log_urdf, send_joint_trajectory
 
 from pcaimit.case_study import bundled_demo_folder, common_start
 from pcaimit.database import MotionDatabase
 from pcaimit.database.motion_database import Motion
-from pcaimit.mocap.retargeting import retarget_folder
+from pcaimit.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.robot.arm import DEFAULT_URDF
 from pcaimit.workspace import load_workspace
-from pcaimit_flows.recording import arm_chain, log_arm_motion
 
 
-def frame_by_frame(rec: rr.RecordingStream, motion: Motion, arm: Arm) -> None:
+def frame_by_frame(rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm) -> None:
     """The recording before issue 14: one ``set_time`` and two ``log`` calls per frame."""
+    rec.log(f"{entity}/wrist_path", rr.LineStrips3D([motion.p[:, :3]]), static=True)
+    rec.log(f"{entity}/target", rr.Points3D([motion.p[-1, :3]], radii=0.015), static=True)
     chain = arm_chain(arm, motion.q)
     for k, t in enumerate(motion.t):
         rec.set_time("time", duration=float(t))
-        rec.log("world/motion/arm", rr.LineStrips3D([chain[k]], radii=0.008))
-        rec.log("world/motion/joints", rr.Points3D(chain[k], radii=0.015))
+        rec.log(f"{entity}/arm", rr.LineStrips3D([chain[k]], radii=0.008))
+        rec.log(f"{entity}/joints", rr.Points3D(chain[k], radii=0.015))
     rec.reset_time()
 
 
-def columns(rec: rr.RecordingStream, motion: Motion, arm: Arm) -> None:
+def columns(rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm) -> None:
     """Now: the URDF arm, one ``send_columns`` per joint."""
-    log_arm_motion(rec, "world/motion", motion, arm.joint_names, DEFAULT_URDF, (200, 30, 30))
+    log_arm_motion(rec, entity, motion, arm.joint_names, DEFAULT_URDF, (200, 30, 30))
 
 
-def time_it(write, motion: Motion, arm: Arm, folder: Path, repeats: int) -> list[float]:
-    times = []
-    for i in range(repeats):
-        with rr.RecordingStream("bench", recording_id=f"r{i}") as rec:
-            rec.save(folder / f"{write.__name__}-{i}.rrd")
-            t0 = time.perf_counter()
-            write(rec, motion, arm)
-            rec.flush()
-            times.append(time.perf_counter() - t0)
+def columns_arm_loaded(rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm) -> None:
+    """The trajectory alone: the URDF geometry logged once per recording (first call)."""
+    tree = _TREES.get(id(rec))
+    if tree is None:
+        tree = _TREES[id(rec)] = log_urdf(rec, DEFAULT_URDF, "world/arm")
+    send_joint_trajectory(rec, tree, "world/arm", motion.t, motion.q, arm.joint_names)
+
+
+_TREES: dict[int, object] = {}
+
+
+def time_interleaved(writers, motion: Motion, arm: Arm, folder: Path, repeats: int):
+    """Seconds per motion and writer; each writer has its own file and logs each repeat
+    under its own entity, the writers take turns (so that the load of the machine, shared
+    with other processes, hits them alike); a warm-up motion first."""
+    streams = {}
+    for name in writers:
+        rec = rr.RecordingStream("bench", recording_id=name)
+        rec.save(folder / f"{name}.rrd")
+        streams[name] = rec
+    times: dict[str, list[float]] = {name: [] for name in writers}
+    try:
+        for i in range(-1, repeats):
+            for name, write in writers.items():
+                t0 = time.perf_counter()
+                write(streams[name], f"world/m{i + 1}", motion, arm)
+                if i >= 0:
+                    times[name].append(time.perf_counter() - t0)
+    finally:
+        for rec in streams.values():
+            rec.disconnect()
     return times
 
 
@@ -73,12 +98,16 @@ def main() -> None:
         arm=arm,
     )
     motion = db.generate(np.array([0.35, -0.15, -0.25]))
-    print(f"one motion of {len(motion.t)} steps, median of {args.repeats} runs, rerun-sdk {rr.__version__}")
+    print(
+        f"one motion of {len(motion.t)} steps, median of {args.repeats} runs, rerun-sdk {rr.__version__}"
+    )
+    writers = {
+        "frame by frame (before)": frame_by_frame,
+        "send_columns + URDF (now)": columns,
+        "send_columns, arm loaded": columns_arm_loaded,
+    }
     with tempfile.TemporaryDirectory() as tmp:
-        rows = {
-            "frame by frame (before)": time_it(frame_by_frame, motion, arm, Path(tmp), args.repeats),
-            "send_columns + URDF (now)": time_it(columns, motion, arm, Path(tmp), args.repeats),
-        }
+        rows = time_interleaved(writers, motion, arm, Path(tmp), args.repeats)
     before = statistics.median(rows["frame by frame (before)"])
     print(f"{'method':<28} | {'median [ms]':>11} | {'min [ms]':>8} | {'speed-up':>8}")
     print(f"{'-' * 28}-|-{'-' * 11}-|-{'-' * 8}-|-{'-' * 8}")

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
-from rerun.urdf import UrdfTree
+from rerun.urdf import UrdfJoint, UrdfTree
+from scipy.spatial.transform import Rotation
 
 from pcaimit.atomic_write import write_atomic_path
 from pcaimit.case_study import CaseStudyResult, random_targets
@@ -31,7 +33,18 @@ from pcaimit.robot import Arm
 from pcaimit.robot.arm import DEFAULT_URDF
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["APP_ID", "arm_chain", "blueprint", "log_arm_motion", "record_motion", "record_run"]
+__all__ = [
+    "APP_ID",
+    "arm_chain",
+    "blueprint",
+    "joint_quaternions",
+    "joint_transform_columns",
+    "log_arm_motion",
+    "log_urdf",
+    "record_motion",
+    "record_run",
+    "send_joint_trajectory",
+]
 
 APP_ID = "pcaimit"
 
@@ -118,7 +131,7 @@ def _log_workspace(rec: rr.RecordingStream, workspace: Workspace) -> None:
         )
 
 
-def _log_urdf(rec: rr.RecordingStream, urdf: Path, entity: str) -> UrdfTree:
+def log_urdf(rec: rr.RecordingStream, urdf: Path, entity: str) -> UrdfTree:
     """The arm's URDF under ``entity`` (static), its root link attached to ``world``.
 
     Each arm gets its own frame names (``<entity>/<link>``) and its own static-transform
@@ -171,20 +184,89 @@ def log_arm_motion(
         rr.Points3D([motion.p[-1, :3]], radii=0.015, colors=[color]),
         static=True,
     )
-    tree = _log_urdf(rec, urdf, f"{entity}/arm")
-    good = np.isfinite(motion.q).all(axis=1)
+    prefix = f"{entity}/arm"
+    tree = log_urdf(rec, urdf, prefix)
+    send_joint_trajectory(rec, tree, prefix, motion.t, motion.q, joint_names)
+
+
+def send_joint_trajectory(
+    rec: rr.RecordingStream,
+    tree: UrdfTree,
+    prefix: str,
+    t: NDArray[np.float64],
+    q: NDArray[np.float64],
+    joint_names: Sequence[str],
+) -> None:
+    """Animate a URDF arm loaded under ``prefix`` (frames ``<prefix>/<link>``) with a joint
+    trajectory on the ``time`` timeline: one :func:`rerun.send_columns` call per joint.
+
+    Args:
+        rec: the recording.
+        tree: the URDF, as :func:`rerun.urdf.UrdfTree.from_file_path` loaded it.
+        prefix: its entity path and frame prefix.
+        t: times, shape ``(n_steps,)`` in [s].
+        q: joint angles, shape ``(n_steps, n_joints)`` in [rad]; rows with NaN (frames the
+            arm cannot reach) are left out, so the arm holds its last pose.
+        joint_names: the URDF joints of the columns of ``q`` (names the URDF lacks are
+            skipped).
+    """
+    good = np.isfinite(q).all(axis=1)
     if not good.any():
         return
-    time = rr.TimeColumn("time", duration=np.asarray(motion.t, dtype=np.float64)[good])
-    for k, name in enumerate(joint_names):
-        joint = tree.get_joint_by_name(name)
-        if joint is None:
-            continue
+    time = rr.TimeColumn("time", duration=np.asarray(t, dtype=np.float64)[good])
+    found = [(k, tree.get_joint_by_name(name)) for k, name in enumerate(joint_names)]
+    joints = [(k, j) for k, j in found if j is not None]
+    quats = joint_quaternions([j for _, j in joints], q[good][:, [k for k, _ in joints]])
+    for i, (_, joint) in enumerate(joints):
         rec.send_columns(
-            f"{entity}/arm/joints/{name}",
+            f"{prefix}/joints/{joint.name}",
             indexes=[time],
-            columns=joint.compute_transform_columns(motion.q[good, k], clamp=False),
+            columns=joint_transform_columns(joint, quats[:, i], f"{prefix}/"),
         )
+
+
+def joint_quaternions(joints: Sequence[UrdfJoint], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation of each revolute URDF joint's child frame in its parent frame, per step:
+    ``R(origin rpy) Rot(axis, q)`` (one vectorised :mod:`scipy.spatial.transform` call).
+
+    Args:
+        joints: revolute joints, ``n_joints`` of them.
+        q: their angles, shape ``(n_steps, n_joints)`` in [rad].
+
+    Returns:
+        quaternions ``(x, y, z, w)``, shape ``(n_steps, n_joints, 4)`` (what
+        :meth:`rerun.urdf.UrdfJoint.compute_transform` gives one value at a time).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    n_steps, n_joints = q.shape
+    axes = np.array([j.axis for j in joints], dtype=np.float64).reshape(n_joints, 3)
+    # URDF rpy: fixed-axis roll, pitch, yaw = extrinsic x-y-z
+    rpy = np.array([j.origin_rpy for j in joints], dtype=np.float64).reshape(n_joints, 3)
+    origin = Rotation.from_euler("xyz", np.tile(rpy, (n_steps, 1)))
+    turn = Rotation.from_rotvec((q[:, :, None] * axes[None]).reshape(-1, 3))
+    return np.asarray((origin * turn).as_quat()).reshape(n_steps, n_joints, 4)
+
+
+def joint_transform_columns(joint: UrdfJoint, quaternions: NDArray[np.float64], prefix: str) -> Any:
+    """The :class:`rerun.Transform3D` columns of one joint over a trajectory, for
+    :func:`rerun.send_columns`.
+
+    :meth:`rerun.urdf.UrdfJoint.compute_transform_columns` gives the same transforms but
+    builds them from Python lists: 0.75 ms per joint and 201 steps, against 0.2 ms here
+    with :func:`joint_quaternions` (``benchmarks/bench_recording.py``).
+
+    Args:
+        joint: a revolute joint of the arm's URDF.
+        quaternions: its rotations ``(x, y, z, w)``, shape ``(n_steps, 4)``.
+        prefix: the frame prefix the URDF was loaded with.
+    """
+    n = len(quaternions)
+    return rr.Transform3D.columns(
+        translation=np.tile(np.asarray(joint.origin_xyz, dtype=np.float64), (n, 1)),
+        quaternion=quaternions,
+        parent_frame=[prefix + joint.parent_link] * n,
+        child_frame=[prefix + joint.child_link] * n,
+    )
 
 
 def _save(

@@ -203,7 +203,10 @@ def test_recording_reads_back(runs):
     assert has("/world/condition_sets", "generation")
     assert has("/world/primitives", "generation")
     assert has("/plots/torque/average", "generation")
-    assert has("/world/motions/m0/arm", "time")
+    assert any(
+        line.startswith("/world/motions/m0/arm/joints/") and "'time'" in line for line in lines
+    )
+    assert any("/world/motions/m0/arm/" in line and "/visual_geometries/" in line for line in lines)
     stream = (
         reader.store().stream().filter(content="/world/condition_sets", has_timeline="generation")
     )
