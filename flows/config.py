@@ -107,6 +107,9 @@ class PipelineConfig:
         tracking_uri: MLflow tracking URI; default ``MLFLOW_TRACKING_URI`` or
             ``sqlite:///mlflow.db`` in the working directory.
         record: write the Rerun recording ``review.rrd``.
+        system_metrics: also log MLflow's system metrics (CPU, memory, every 10 s).
+        refresh_cache: recompute every task and overwrite its cached result (Prefect's
+            ``refresh_cache``), e.g. after a change the code version does not see.
     """
 
     case: str = "table"
@@ -123,6 +126,8 @@ class PipelineConfig:
     track: bool = True
     tracking_uri: str | None = None
     record: bool = True
+    system_metrics: bool = False
+    refresh_cache: bool = False
 
     def __post_init__(self) -> None:
         if not self.case:

@@ -128,6 +128,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             n_demos=len(files),
             task_runner=_runner_name(),
             tracking_uri=config.tracking_uri,
+            files=files,
         )
     t0 = time.perf_counter()
     try:
@@ -225,9 +226,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             tracking_uri=uri,
             seconds=seconds,
         )
-    except BaseException:
+    except BaseException as exc:
         if tracker is not None:
-            tracker.fail()
+            tracker.fail(exc)
         raise
 
 

@@ -15,17 +15,19 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from mlflow.entities import Metric, Param, RunTag
+from mlflow.entities import Metric, Param, RunTag, ViewType
 from mlflow.tracking import MlflowClient
 
 from pcaimit.evolution import GenerationReport, Population
 from pcaimit.robot import Arm
 
 from .cache_keys import code_version
+from .tracking_context import context_tags, demonstrations_dataset, now_ms
 
 if TYPE_CHECKING:
     from pcaimit.case_study import CaseOutputs, CaseStudyResult
@@ -33,7 +35,13 @@ if TYPE_CHECKING:
 
     from .config import PipelineConfig
 
-__all__ = ["RunTracker", "artifact_root", "default_tracking_uri", "experiment_id", "log_comparison"]
+__all__ = [
+    "RunTracker",
+    "artifact_root",
+    "default_tracking_uri",
+    "experiment_id",
+    "log_comparison",
+]
 
 
 def default_tracking_uri(workdir: Path | None = None) -> str:
@@ -66,6 +74,14 @@ def experiment_id(client: MlflowClient, name: str, tracking_uri: str) -> str:
     return str(client.create_experiment(name, artifact_location=location))
 
 
+def _run_name(client: MlflowClient, experiment: str, config: PipelineConfig) -> str:
+    """``<case> #<n> <date time> lam=.. r=.. m=..``: ``n`` counts the runs of the experiment."""
+    n = len(client.search_runs([experiment], max_results=10_000, run_view_type=ViewType.ALL)) + 1
+    ev = config.evolution
+    stamp = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
+    return f"{config.name} #{n} {stamp} lam={ev.lam:g} r={ev.radius:g} m={ev.n_components}"
+
+
 def _flat(value: Any) -> str:
     if isinstance(value, tuple | list):
         return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
@@ -85,6 +101,7 @@ class RunTracker:
     client: MlflowClient
     run_id: str
     tracking_uri: str
+    monitor: Any = field(default=None, repr=False)
 
     @classmethod
     def start(
@@ -95,17 +112,24 @@ class RunTracker:
         n_demos: int,
         task_runner: str,
         tracking_uri: str | None = None,
+        files: Sequence[Path] = (),
     ) -> RunTracker:
-        """Create the run in experiment ``pcaimit-<case>`` and log its parameters
-        (``task_runner``: the class name of the flow's task runner)."""
+        """Create the run in experiment ``pcaimit-<case>``: a readable, distinct name
+        (:func:`_run_name`), the context tags (:func:`context_tags`), the parameters
+        (``task_runner``: the class name of the flow's task runner), the capture ``files``
+        as its dataset input (:func:`demonstrations_dataset`), and, if
+        ``config.system_metrics``, MLflow's system metrics (CPU, memory) every 10 s."""
+        from mlflow.entities import DatasetInput, InputTag
+        from mlflow.utils.mlflow_tags import MLFLOW_DATASET_CONTEXT
+
         uri = tracking_uri or default_tracking_uri()
         client = MlflowClient(tracking_uri=uri)
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)
         ev = config.evolution
         run = client.create_run(
             exp,
-            run_name=f"{config.name} lam={ev.lam:g} r={ev.radius:g} m={ev.n_components}",
-            tags={"case": config.name, "task_runner": task_runner},
+            run_name=_run_name(client, exp, config),
+            tags=context_tags({"case": config.name, "task_runner": task_runner}),
         )
         params = {
             "case": config.name,
@@ -129,12 +153,32 @@ class RunTracker:
             run.info.run_id,
             params=[Param(k, _flat(v)) for k, v in params.items()],
         )
-        return cls(client, run.info.run_id, uri)
+        if files:
+            dataset = demonstrations_dataset(files, name=f"{config.name}-demonstrations")
+            client.log_inputs(
+                run.info.run_id,
+                datasets=[
+                    DatasetInput(
+                        dataset._to_mlflow_entity(),
+                        tags=[InputTag(MLFLOW_DATASET_CONTEXT, "training")],
+                    )
+                ],
+            )
+        monitor = None
+        if config.system_metrics:
+            from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+
+            monitor = SystemMetricsMonitor(run.info.run_id, sampling_interval=10, tracking_uri=uri)
+            monitor.start()
+        return cls(client, run.info.run_id, uri, monitor)
+
+    def _stop_monitor(self) -> None:
+        if self.monitor is not None:
+            self.monitor.finish()
+            self.monitor = None
 
     def _metrics(self, values: Mapping[str, float], step: int) -> None:
-        import time
-
-        ms = int(time.time() * 1000)
+        ms = now_ms()
         self.client.log_batch(
             self.run_id, metrics=[Metric(k, float(v), ms, step) for k, v in values.items()]
         )
@@ -174,7 +218,9 @@ class RunTracker:
         *,
         states: Mapping[str, str],
     ) -> None:
-        """Final metrics, the artifacts, the stop reason; ends the run as FINISHED."""
+        """Final metrics, the artifacts, the stop reason, the database as a registered pyfunc
+        model (:func:`pcaimit_flows.served_model.log_database_model`); ends the run as
+        FINISHED."""
         ev = result.evolution
         pop = ev.population
         final = {
@@ -205,12 +251,32 @@ class RunTracker:
         folders = {".npz": "database", ".json": "database", ".png": "figures", ".rrd": "recording"}
         for path in sorted(files.values()):
             self.client.log_artifact(self.run_id, str(path), folders.get(path.suffix, ""))
+        database = files.get("database.npz")
+        if database is not None:
+            from .served_model import log_database_model
+
+            log_database_model(
+                self.run_id, self.tracking_uri, database, result.database, case=result.case
+            )
+        self._stop_monitor()
         self.client.set_terminated(self.run_id, "FINISHED")
 
-    def fail(self) -> None:
-        """End the run as FAILED (an interrupted or failed pipeline run)."""
+    def fail(self, error: BaseException) -> None:
+        """End the run of a failed or interrupted pipeline run: KILLED for Ctrl-C
+        (:class:`KeyboardInterrupt`, also SIGTERM through the command), FAILED otherwise;
+        the tags ``error`` (``<type>: <message>``) and ``error_type`` say why."""
+        status = "KILLED" if isinstance(error, KeyboardInterrupt) else "FAILED"
+        message = " ".join(str(error).split()) or "(no message)"
         try:
-            self.client.set_terminated(self.run_id, "FAILED")
+            self._stop_monitor()
+            self.client.log_batch(
+                self.run_id,
+                tags=[
+                    RunTag("error", f"{type(error).__name__}: {message}"[:5000]),
+                    RunTag("error_type", type(error).__name__),
+                ],
+            )
+            self.client.set_terminated(self.run_id, status)
         except Exception:  # pragma: no cover - the store itself is gone
             pass
 
@@ -228,10 +294,11 @@ def log_comparison(
     client = MlflowClient(tracking_uri=uri)
     exp = experiment_id(client, "pcaimit-lasa-comparison", uri)
     shapes: Sequence[str] = [r.shape.name for r in result.runs]
+    stamp = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
     parent = client.create_run(
         exp,
-        run_name=f"comparison {' '.join(shapes)}{' quick' if quick else ''}",
-        tags={"kind": "comparison"},
+        run_name=f"comparison {' '.join(shapes)}{' quick' if quick else ''} {stamp}",
+        tags=context_tags({"kind": "comparison"}),
     )
     pid = parent.info.run_id
     client.log_batch(
@@ -248,7 +315,7 @@ def log_comparison(
         run = client.create_run(
             exp,
             run_name=str(method),
-            tags={"mlflow.parentRunId": pid, "kind": "method", "method": str(method)},
+            tags=context_tags({"mlflow.parentRunId": pid, "kind": "method", "method": str(method)}),
         )
         rid = run.info.run_id
         rows = summary.xs(method, level="method")
@@ -256,7 +323,7 @@ def log_comparison(
         for shape, row in rows.iterrows():
             for col, value in row.items():
                 if value == value:  # not NaN
-                    metrics.append(Metric(f"{shape}.{col}", float(value), 0, 0))
+                    metrics.append(Metric(f"{shape}.{col}", float(value), now_ms(), 0))
         client.log_batch(
             rid,
             params=[

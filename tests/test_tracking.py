@@ -1,0 +1,166 @@
+"""MLflow tracking without Prefect: run names, context tags, dataset input, statuses, real
+timestamps, and the database as a pyfunc model served over HTTP."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+pytest.importorskip("mlflow")
+
+from mlflow.tracking import MlflowClient
+from mlflow.utils.git_utils import get_git_commit
+from pcaimit_flows.config import PipelineConfig
+from pcaimit_flows.served_model import log_database_model, predict_motions
+from pcaimit_flows.tracking import RunTracker
+from pcaimit_flows.tracking_context import demonstrations_dataset
+
+import pcaimit
+from pcaimit.case_study import bundled_demo_folder, common_start
+from pcaimit.database import MotionDatabase
+from pcaimit.retargeting import retarget_folder
+from pcaimit.robot import Arm
+from pcaimit.workspace import load_workspace
+
+TABLE = bundled_demo_folder("table")
+
+
+@pytest.fixture
+def store(tmp_path) -> str:
+    return f"sqlite:///{tmp_path / 'mlflow.db'}"
+
+
+def _start(store: str, tmp_path: Path, files) -> RunTracker:
+    cfg = PipelineConfig(case="table", tracking_uri=store, out=tmp_path / "runs")
+    return RunTracker.start(
+        cfg, Arm.default(), n_demos=len(files), task_runner="T", tracking_uri=store, files=files
+    )
+
+
+def test_runs_have_distinct_names_context_tags_and_the_demonstrations(store, tmp_path):
+    files = sorted(TABLE.glob("*.c3d"))[:3]
+    t0 = time.time() * 1000
+    a, b = _start(store, tmp_path, files), _start(store, tmp_path, files)
+    client = MlflowClient(store)
+    ra, rb = client.get_run(a.run_id), client.get_run(b.run_id)
+    assert ra.info.run_name != rb.info.run_name
+    assert ra.info.run_name.startswith("table #1 ") and rb.info.run_name.startswith("table #2 ")
+    for run in (ra, rb):
+        tags = run.data.tags
+        assert tags["mlflow.user"] and tags["mlflow.source.type"] == "LOCAL"
+        commit = get_git_commit(str(Path(pcaimit.__file__).parent))
+        if commit is not None:  # a checkout (not an installed wheel)
+            assert tags["mlflow.source.git.commit"] == commit
+        (inp,) = run.inputs.dataset_inputs
+        assert inp.dataset.name == "table-demonstrations"
+        assert {t.key: t.value for t in inp.tags}["mlflow.data.context"] == "training"
+        assert inp.dataset.digest == demonstrations_dataset(files, name="x").digest
+    # the digest is of the files' content: another file set gives another digest
+    other = sorted(TABLE.glob("*.c3d"))[1:4]
+    assert (
+        demonstrations_dataset(other, name="x").digest != ra.inputs.dataset_inputs[0].dataset.digest
+    )
+    a._metrics({"torque_avg": 1.0}, 0)
+    (m,) = client.get_metric_history(a.run_id, "torque_avg")
+    assert t0 - 1000 <= m.timestamp <= time.time() * 1000 + 1000  # a real time, not 1970
+
+
+def test_failed_and_interrupted_runs_carry_status_and_error(store, tmp_path):
+    files = sorted(TABLE.glob("*.c3d"))[:1]
+    killed, failed = _start(store, tmp_path, files), _start(store, tmp_path, files)
+    killed.fail(KeyboardInterrupt())
+    failed.fail(RuntimeError("optimiser diverged\nin generation 2"))
+    client = MlflowClient(store)
+    rk, rf = client.get_run(killed.run_id), client.get_run(failed.run_id)
+    assert rk.info.status == "KILLED" and rk.data.tags["error_type"] == "KeyboardInterrupt"
+    assert rf.info.status == "FAILED"
+    assert rf.data.tags["error"] == "RuntimeError: optimiser diverged in generation 2"
+
+
+@pytest.fixture(scope="module")
+def database() -> MotionDatabase:
+    arm = Arm.default()
+    demos = retarget_folder(TABLE, arm)
+    return MotionDatabase.from_primitives(
+        np.stack([d.p for d in demos]),
+        load_workspace("table"),
+        start=common_start(demos),
+        dt=demos[0].dt,
+        arm=arm,
+    )
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.pipeline
+def test_the_database_is_served_as_a_registered_pyfunc_model(database, store, tmp_path):
+    path = tmp_path / "database.npz"
+    database.save(path)
+    client = MlflowClient(store)
+    exp = client.create_experiment("e", artifact_location=(tmp_path / "art").as_uri())
+    run = client.create_run(exp)
+    info = log_database_model(run.info.run_id, store, path, database, case="table")
+    assert info.registered_model_version == 1
+    assert [i.name for i in info.signature.inputs.inputs] == ["x", "y", "z", "q_E"]
+    port = _free_port()
+    env = dict(os.environ, MLFLOW_TRACKING_URI=store)
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    mlflow_cli = shutil.which("mlflow", path=env["PATH"]) or "mlflow"
+    command = [mlflow_cli, "models", "serve", "-m", "models:/pcaimit-table/1"]
+    command += ["--env-manager", "local", "-h", "127.0.0.1", "-p", str(port)]
+    server = subprocess.Popen(
+        command,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.time() + 120
+        while True:
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}/ping", timeout=2)
+                break
+            except OSError:
+                assert server.poll() is None, "mlflow models serve exited"
+                assert time.time() < deadline, "the model server did not come up"
+                time.sleep(0.5)
+        targets = [[0.35, -0.15, -0.25], [0.30, -0.10, -0.25]]
+        body = json.dumps({"dataframe_split": {"columns": ["x", "y", "z"], "data": targets}})
+        request = urllib.request.Request(
+            f"http://127.0.0.1:{port}/invocations",
+            data=body.encode(),
+            headers={"Content-Type": "application/json"},
+        )
+        with urllib.request.urlopen(request, timeout=60) as response:
+            answer = json.loads(response.read())["predictions"]
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(timeout=30)
+    assert len(answer) == 2
+    expected = predict_motions(database, pd.DataFrame(targets, columns=["x", "y", "z"]))
+    for k, got in enumerate(answer):
+        motion = database.generate(np.array(targets[k]), nearest=True)
+        assert got["region"] == expected["region"][k] == motion.region
+        assert got["feasible"] is bool(expected["feasible"][k]) is motion.feasible
+        # the trajectory that came over HTTP is the library's, and it ends at the target
+        assert np.allclose(np.array(got["p"], dtype=float), motion.p, rtol=0, atol=1e-12)
+        assert np.allclose(np.array(got["p"])[-1, :3], targets[k], atol=1e-9)
+    # and the check can fail: the other target's motion is not this one's
+    assert not np.allclose(np.array(answer[0]["p"]), database.generate(np.array(targets[1])).p)
