@@ -21,12 +21,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from prefect.cache_policies import CachePolicy
 from prefect.context import TaskRunContext
+from prefect.locking.filesystem import FileSystemLockManager
 
 import pcaimit
 from pcaimit.robot import Arm
 
-__all__ = ["CACHED", "code_version", "content_key", "fingerprint"]
+__all__ = [
+    "CACHED",
+    "CONTENT",
+    "ContentKey",
+    "code_version",
+    "content_key",
+    "fingerprint",
+    "locking_policy",
+]
 
 _PCAIMIT = Path(pcaimit.__file__).resolve().parent
 _HERE = Path(__file__).resolve().parent
@@ -111,9 +121,41 @@ def content_key(context: TaskRunContext, parameters: dict[str, Any]) -> str:
     return f"{context.task.name}-{fingerprint(code_version(), context.task.name, parameters)}"
 
 
-#: Task options of every cached task: the key above, results kept, never expiring.
+@dataclasses.dataclass
+class ContentKey(CachePolicy):
+    """Prefect cache policy: :func:`content_key` (task name, code version and the content
+    of every input). As a :class:`~prefect.cache_policies.CachePolicy` it takes Prefect's
+    isolation and locking (:func:`locking_policy`)."""
+
+    def compute_key(
+        self,
+        task_ctx: TaskRunContext,
+        inputs: dict[str, Any],
+        flow_parameters: dict[str, Any],
+        **kwargs: Any,
+    ) -> str | None:
+        """The cache key of one task run."""
+        return content_key(task_ctx, inputs)
+
+
+#: The content key without locking.
+CONTENT = ContentKey()
+
+
+def locking_policy(lock_dir: Path) -> ContentKey:
+    """:data:`CONTENT` with serializable isolation and file locks in ``lock_dir``: a task
+    run holds the lock of its key while it computes, so a second run in the same folder
+    (the same result store) waits for it and takes its result from the cache instead of
+    computing it again."""
+    return CONTENT.configure(
+        isolation_level="SERIALIZABLE", lock_manager=FileSystemLockManager(Path(lock_dir))
+    )
+
+
+#: Task options of every cached task: the content key, results kept, never expiring (the
+#: flow adds the locks of its result store, :func:`locking_policy`).
 CACHED: dict[str, Any] = {
-    "cache_key_fn": content_key,
+    "cache_policy": CONTENT,
     "persist_result": True,
     "cache_expiration": None,
 }

@@ -38,6 +38,7 @@ from pcaimit.evolution import GenerationReport, Population
 from pcaimit.robot.arm import DEFAULT_URDF
 from pcaimit.workspace import load_workspace
 
+from .cache_keys import locking_policy
 from .config import PipelineConfig
 from .environment import result_store
 from .progress import current_observer
@@ -112,7 +113,14 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         completed (written to a staging folder first).
     """
     observer = current_observer()
-    opts: dict[str, Any] = {"result_storage": (config.store or result_store()).resolve()}
+    store = (config.store or result_store()).resolve()
+    opts: dict[str, Any] = {
+        "result_storage": store,
+        # two runs in one folder compute each task once: the second waits for the lock
+        "cache_policy": locking_policy(store / ".locks"),
+    }
+    if config.refresh_cache:
+        opts["refresh_cache"] = True
     seconds: dict[str, float] = {}
     states: dict[str, str] = {}
     arm = config.robot.build()
@@ -167,7 +175,13 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             tracker.log_start(Population(setup.primitives, (None,) * cs.n_reachable, 0))
         observer.stage("generations", config.evolution.max_generations)
         offspring_map = PrefectMap(
-            offspring_task, states, lambda t: f"offspring-{t.generation}-cs{t.index}", options=opts
+            offspring_task,
+            states,
+            lambda t: f"offspring-{t.generation}-cs{t.index}",
+            on_progress=lambda items, done: observer.offspring(
+                items[0].generation, done, len(items)
+            ),
+            options=opts,
         )
 
         def on_generation(report: GenerationReport, population: Population) -> None:

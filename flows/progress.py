@@ -24,6 +24,10 @@ class PipelineObserver(Protocol):
     def advance(self, name: str) -> None:
         """One step of stage ``name`` is done."""
 
+    def offspring(self, generation: int, done: int, total: int) -> None:
+        """``done`` of the ``total`` offspring of ``generation`` are finished (first called
+        with ``done = 0`` when the generation starts)."""
+
     def generation(self, report: GenerationReport, cached: bool) -> None:
         """A generation is done (``cached``: every offspring of it came from the cache)."""
 
@@ -33,6 +37,9 @@ class _Silent:
         pass
 
     def advance(self, name: str) -> None:
+        pass
+
+    def offspring(self, generation: int, done: int, total: int) -> None:
         pass
 
     def generation(self, report: GenerationReport, cached: bool) -> None:

@@ -30,10 +30,10 @@ from pcaimit.database import MotionDatabase
 from pcaimit.errors import InvalidValueError
 from pcaimit.robot import Arm
 
-__all__ = ["OUTPUT_COLUMNS", "DatabaseModel", "log_database_model", "predict_motions"]
+__all__ = ["COLUMNS", "DatabaseModel", "log_database_model", "predict_motions"]
 
 #: Columns of the output DataFrame, in order.
-OUTPUT_COLUMNS = (
+COLUMNS = (
     "region",
     "feasible",
     "outside_workspace",
@@ -81,7 +81,7 @@ def predict_motions(db: MotionDatabase, targets: pd.DataFrame) -> pd.DataFrame:
                 "q": _nan_to_none(m.q),
             }
         )
-    return pd.DataFrame(rows, columns=list(OUTPUT_COLUMNS))
+    return pd.DataFrame(rows, columns=list(COLUMNS))
 
 
 class DatabaseModel(PythonModel):

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from prefect import task, unmapped
+from prefect.futures import as_completed
 
 from pcaimit.case_study import (
     CaseSetup,
@@ -118,7 +119,9 @@ class PrefectMap:
         states: receives the final state name of every task run, by run name.
         name: the run name of an item (as the task's ``task_run_name`` gives it).
         on_done: called once per finished item (progress).
-        options: task options (the result store).
+        on_progress: called with the items and the number finished, first with 0, then
+            after each item in the order they finish (progress inside a generation).
+        options: task options (the result store, the cache policy).
     """
 
     def __init__(
@@ -128,17 +131,23 @@ class PrefectMap:
         name: Callable[[Any], str],
         *,
         on_done: Callable[[], None] | None = None,
+        on_progress: Callable[[list[Any], int], None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> None:
         self._step = step.with_options(**(options or {}))
         self._states = states
         self._name = name
         self._on_done = on_done
+        self._on_progress = on_progress
         self.last_cached = True
 
     def __call__(self, work: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         items = list(items)
         futures = self._step.map(unmapped(work), items)
+        if self._on_progress is not None and items:
+            self._on_progress(items, 0)
+            for done, _ in enumerate(as_completed(list(futures)), start=1):
+                self._on_progress(items, done)
         results = []
         cached = True
         for item, fut in zip(items, futures, strict=True):

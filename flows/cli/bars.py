@@ -49,6 +49,17 @@ class Bars:
     def advance(self, name: str) -> None:
         self.progress.advance(self.tasks[name])
 
+    def offspring(self, generation: int, done: int, total: int) -> None:
+        """One bar for the offspring of the current generation, reset when the next begins."""
+        label = _escape(f"[{self.case}] offspring of generation {generation}")
+        tid = self.tasks.get("offspring")
+        if tid is None:
+            self.tasks["offspring"] = self.progress.add_task(label, total=total, completed=done)
+        elif done == 0:
+            self.progress.reset(tid, total=total, description=label)
+        else:
+            self.progress.update(tid, completed=done)
+
     def generation(self, report: Any, cached: bool) -> None:
         tid = self.tasks["generations"]
         self.progress.update(tid, completed=report.generation)

@@ -1,16 +1,17 @@
 """The argument parser of the ``pcaimit`` command (``run``, ``generate``, ``compare``).
 
-Bad arguments raise :class:`UsageError` (one line, exit status 2) instead of argparse's
-usage dump.
+Every option has a help text and shows its default (``pcaimit run --help``). Bad arguments
+raise :class:`UsageError` (one line, exit status 2) instead of argparse's usage dump.
 """
 
 from __future__ import annotations
 
 import argparse
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import NoReturn
 
-__all__ = ["UsageError", "build_parser"]
+__all__ = ["UsageError", "build_parser", "package_version"]
 
 
 class UsageError(Exception):
@@ -24,51 +25,165 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: error: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of every subcommand."""
-    p = _Parser(prog="pcaimit", description="Imitation learning of arm motions with PCA.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows ``(default: ...)`` after every option that has one (not after ``None`` or
+    ``False``, which mean "off" or "see the help text")."""
 
-    run = sub.add_parser("run", help="the pipeline: demonstrations to a clustered database")
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if default is None or default is False or default == argparse.SUPPRESS:
+            return text
+        if "(default:" in text or action.option_strings == ["-h", "--help"]:
+            return text
+        shown = " ".join(map(str, default)) if isinstance(default, list) else str(default)
+        return f"{text} (default: {shown})".replace("%", "%%")
+
+
+def package_version() -> str:
+    """The installed pcaimit version (``pcaimit.__version__`` when not installed)."""
+    try:
+        return version("pcaimit")
+    except PackageNotFoundError:  # pragma: no cover - a bare checkout on sys.path
+        import pcaimit
+
+        return pcaimit.__version__
+
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    from pcaimit.evolution import EvolutionConfig
+
+    ev = EvolutionConfig()
+    run = sub.add_parser(
+        "run",
+        help="the pipeline: demonstrations to a clustered database",
+        description="Demonstrations to a clustered motion database (Chapter 3), tracked in "
+        "MLflow and recorded for Rerun; a second run with unchanged inputs comes from the cache.",
+        formatter_class=_Formatter,
+    )
     run.add_argument(
         "--case",
         nargs="+",
         default=["table"],
-        help="table, shelf, or a workspace JSON file (several: run one after the other)",
+        metavar="CASE",
+        help="table, shelf, or a workspace JSON file (several: one after the other)",
     )
-    run.add_argument("--demos", type=Path, help="folder of capture files (default: bundled)")
-    run.add_argument("--pattern", default="*.c3d", help="glob of the capture files (*.c3d)")
-    run.add_argument("--robot", type=Path, help="robot JSON: urdf, joints, frames (see README)")
     run.add_argument(
-        "--marker-map", type=Path, help="JSON: labels of shoulder, elbow, wrist, thumb, pinky"
+        "--demos", type=Path, help="folder of capture files (default: the bundled ones)"
     )
-    run.add_argument("--task-runner", choices=["threads", "processes", "dask"], default="threads")
-    run.add_argument("--workers", type=int, help="threads / processes / local Dask workers")
-    run.add_argument("--dask-address", help="scheduler of a Dask cluster, tcp://host:8786")
-    run.add_argument("--max-generations", type=int)
-    run.add_argument("--max-iterations", type=int, help="optimiser iterations per offspring")
-    run.add_argument("--lam", type=float, help="ridge parameter of Eq. 2.10")
-    run.add_argument("--radius", type=float, help="parent radius [m]")
+    run.add_argument("--pattern", default="*.c3d", help="glob of the capture files in --demos")
+    run.add_argument(
+        "--robot", type=Path, help="robot JSON: urdf, joints, frames (default: the bundled arm)"
+    )
+    run.add_argument(
+        "--marker-map",
+        type=Path,
+        help="JSON: labels of shoulder, elbow, wrist, thumb, pinky (default: SHOULDER, ...)",
+    )
+    run.add_argument(
+        "--task-runner",
+        choices=["threads", "processes", "dask"],
+        default="threads",
+        help="where the tasks run",
+    )
+    run.add_argument(
+        "--workers", type=int, help="threads, processes or local Dask workers (default: cores)"
+    )
+    run.add_argument(
+        "--dask-address", help="scheduler of an existing Dask cluster, tcp://host:8786"
+    )
+    run.add_argument(
+        "--max-generations", type=int, default=ev.max_generations, help="generations at most"
+    )
+    run.add_argument(
+        "--max-iterations",
+        type=int,
+        default=ev.max_iterations,
+        help="optimiser iterations per offspring",
+    )
+    run.add_argument("--lam", type=float, default=ev.lam, help="ridge parameter of Eq. 2.10")
+    run.add_argument("--radius", type=float, default=ev.radius, help="parent radius [m]")
     run.add_argument("--seed", type=int, default=0, help="seed of the recorded motions' targets")
     run.add_argument("--n-check", type=int, default=200, help="targets of the online check")
-    run.add_argument("--out", type=Path, default=Path("runs"))
-    run.add_argument("--store", type=Path, help="Prefect result store (the cache)")
+    run.add_argument("--out", type=Path, default=Path("runs"), help="outputs go to OUT/<case>/")
+    run.add_argument(
+        "--store",
+        type=Path,
+        help="Prefect result store, the cache (default: .pcaimit/prefect/results)",
+    )
+    run.add_argument(
+        "--refresh-cache",
+        action="store_true",
+        help="recompute every task and overwrite its cached result",
+    )
     run.add_argument("--no-track", action="store_true", help="no MLflow run")
+    run.add_argument(
+        "--system-metrics",
+        action="store_true",
+        help="also log CPU and memory use to the MLflow run (every 10 s)",
+    )
     run.add_argument("--no-record", action="store_true", help="no Rerun recording")
 
-    gen = sub.add_parser("generate", help="one reaching motion from a database")
-    gen.add_argument("--db", type=Path, required=True, help="database .npz (pcaimit run)")
-    gen.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"))
-    gen.add_argument("--q-e", type=float, help="elbow elevation at the target [rad]")
-    gen.add_argument("--nearest", action="store_true", help="outside: use the nearest region")
+
+def _add_generate(sub: argparse._SubParsersAction) -> None:
+    gen = sub.add_parser(
+        "generate",
+        help="one reaching motion from a database",
+        description="One reaching motion from a database (Chapter 4), optionally re-planned "
+        "to a new target mid-way (Eq. 2.13).",
+        formatter_class=_Formatter,
+    )
+    gen.add_argument("--db", type=Path, required=True, help="database .npz written by pcaimit run")
+    gen.add_argument(
+        "--target",
+        type=float,
+        nargs=3,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="wrist target in the arm's base frame [m]",
+    )
+    gen.add_argument(
+        "--q-e", type=float, help="elbow elevation at the target [rad] (default: from the cluster)"
+    )
+    gen.add_argument(
+        "--nearest", action="store_true", help="outside the workspace: use the nearest region"
+    )
     gen.add_argument("--change-at", type=float, metavar="T", help="re-plan at T [s] (Eq. 2.13)")
-    gen.add_argument("--new-target", type=float, nargs=3, metavar=("X", "Y", "Z"))
+    gen.add_argument(
+        "--new-target",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="the target after re-planning [m] (with --change-at)",
+    )
     gen.add_argument("--csv", type=Path, help="write t, x, y, z, q_E and the joint angles")
     gen.add_argument("--rrd", type=Path, help="write a Rerun recording of the motion")
 
-    cmp_ = sub.add_parser("compare", help="LASA comparison with DMP, ProMP, GMR (MLflow runs)")
-    cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"))
-    cmp_.add_argument("--shapes", nargs="+", default=["Sshape", "WShape"])
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:
+    cmp_ = sub.add_parser(
+        "compare",
+        help="LASA comparison with DMP, ProMP, GMR (MLflow runs)",
+        description="The thesis's comparison (Fig. 2.3-2.6) on the LASA handwriting data: "
+        "PCA reconstruction against the peer libraries.",
+        formatter_class=_Formatter,
+    )
+    cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"), help="output folder")
+    cmp_.add_argument("--shapes", nargs="+", default=["Sshape", "WShape"], help="LASA shapes")
     cmp_.add_argument("--quick", action="store_true", help="small, fast configuration")
     cmp_.add_argument("--no-track", action="store_true", help="no MLflow runs")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every subcommand."""
+    p = _Parser(
+        prog="pcaimit",
+        description="Imitation learning of arm motions with PCA (Park & Konno 2015).",
+        formatter_class=_Formatter,
+    )
+    p.add_argument("--version", action="version", version=f"pcaimit {package_version()}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    _add_run(sub)
+    _add_generate(sub)
+    _add_compare(sub)
     return p

@@ -11,6 +11,8 @@ import argparse
 import importlib.util
 import json
 import logging
+import shutil
+import textwrap
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -18,7 +20,7 @@ from typing import Any
 
 from .parser import UsageError
 
-__all__ = ["run_command"]
+__all__ = ["aligned_block", "pipeline_configs", "run_command", "summary"]
 
 
 def _require(modules: dict[str, str]) -> None:
@@ -97,35 +99,55 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             n_check=args.n_check,
             track=not args.no_track,
             record=not args.no_record,
+            system_metrics=args.system_metrics,
+            refresh_cache=args.refresh_cache,
         )
         read_demonstrations(cfg.demo_files(), cfg.marker_map)
         configs.append(cfg)
     return configs
 
 
-def summary(res: Any, wall: float) -> str:
-    """The lines printed at the end of a run: counts, where the outputs are, how to view."""
+def aligned_block(title: str, rows: list[tuple[str, str]], width: int | None = None) -> str:
+    """``title``, then one ``  label  value`` line per row, labels padded to one column and
+    long values wrapped under their own column (to ``width``, default the terminal's)."""
+    width = width if width is not None else shutil.get_terminal_size((100, 24)).columns
+    pad = max(len(label) for label, _ in rows) + 4
+    lines = [title]
+    for label, value in rows:
+        wrapped = textwrap.wrap(
+            value, width=max(width - pad, 30), break_on_hyphens=False, break_long_words=False
+        ) or [""]
+        lines.append(f"  {label:<{pad - 2}}{wrapped[0]}")
+        lines.extend(" " * pad + more for more in wrapped[1:])
+    return "\n".join(lines)
+
+
+def summary(res: Any, wall: float, width: int | None = None) -> str:
+    """The block printed at the end of a run: counts, where the outputs are, how to view."""
     case = res.case
     ev = case.evolution
     db = res.files.get("database.npz")
     rrd = res.files.get("review.rrd")
-    lines = [
-        f"[{case.case}] {len(case.demos)} demonstrations, {case.condition_sets.n_reachable} "
-        f"reachable condition sets, {len(ev.reports)} generations ({ev.stop_reason}), "
-        f"{len(ev.population.primitives)} primitives, {len(case.database.clusters)} regions; "
-        f"{res.n_cached} of {len(res.states)} tasks from the cache; {wall:.1f} s",
-        f"  database:  {db} (manifest {db.with_suffix('.json') if db else '-'})",
-        f"  figures:   {', '.join(str(p) for n, p in res.files.items() if n.endswith('.png'))}",
+    rows = [
+        ("demonstrations", str(len(case.demos))),
+        ("condition sets", f"{case.condition_sets.n_reachable} reachable"),
+        ("generations", str(len(ev.reports))),
+        ("stopped", ev.stop_reason),
+        (
+            "database",
+            f"{len(ev.population.primitives)} primitives in {len(case.database.clusters)} regions",
+        ),
+        ("online generation", f"{res.online_ms:.2f} ms per target (median)"),
+        ("from the cache", f"{res.n_cached} of {len(res.states)} tasks"),
+        ("database file", f"{db} (+ .json manifest)" if db else "-"),
     ]
+    rows += [("figure", str(p)) for n, p in res.files.items() if n.endswith(".png")]
     if rrd is not None:
-        lines.append(f"  recording: {rrd}  (view: rerun {rrd})")
+        rows.append(("recording", f"{rrd}  (view: rerun {rrd})"))
     if res.run_id is not None:
-        lines.append(
-            f"  MLflow:    run {res.run_id} in experiment pcaimit-{case.case} at "
-            f"{res.tracking_uri}  (view: mlflow ui --backend-store-uri {res.tracking_uri})"
-        )
-    lines.append(f"  online generation: {res.online_ms:.2f} ms per target (median)")
-    return "\n".join(lines)
+        rows.append(("MLflow run", f"{res.run_id} in experiment pcaimit-{case.case}"))
+        rows.append(("MLflow view", f"mlflow ui --backend-store-uri {res.tracking_uri}"))
+    return aligned_block(f"[{case.case}] done in {wall:.1f} s", rows, width)
 
 
 def quiet_mlflow() -> None:
