@@ -59,6 +59,8 @@ def _draw_box(ax: Any, lower: Sequence[float], upper: Sequence[float], **style: 
 
 
 def _draw_scene(ax: Any, workspace: Workspace, furniture: Sequence[Box]) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     _draw_box(ax, workspace.lower, workspace.upper, color="0.5", lw=0.8)
     for b in furniture:
         _draw_box(ax, b.lower, b.upper, color="saddlebrown", lw=0.8, alpha=0.6)
@@ -66,6 +68,11 @@ def _draw_scene(ax: Any, workspace: Workspace, furniture: Sequence[Box]) -> None
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
+    # a little smaller than the panel, so that the tick and axis labels stay inside it, and
+    # few enough ticks that their labels do not run into each other
+    ax.set_box_aspect(None, zoom=0.85)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=4))
 
 
 def figure_primitives_by_generation(
@@ -88,7 +95,8 @@ def figure_primitives_by_generation(
     from matplotlib.figure import Figure
 
     n = len(snapshots)
-    fig = Figure(figsize=(4.2 * (n + 2), 4.2))
+    # constrained layout keeps tick labels, axis labels and titles of neighbours apart
+    fig = Figure(figsize=(4.4 * (n + 2), 4.6), layout="constrained")
     for i, (gen, P, is_demo) in enumerate(snapshots):
         ax = fig.add_subplot(1, n + 2, i + 1, projection="3d")
         _draw_scene(ax, workspace, workspace.furniture)
@@ -106,7 +114,8 @@ def figure_primitives_by_generation(
         ax2.scatter(
             condition_xyz[~reachable, a], condition_xyz[~reachable, b], s=12, color="r", marker="x"
         )
-        ax2.set_aspect("equal")
+        # equal scales by widening the limits, not by shrinking the panel
+        ax2.set_aspect("equal", adjustable="datalim")
         ax2.set_title(f"{name}, generation {gen}")
         ax2.set_xlabel("xyz"[a] + " [m]")
         ax2.set_ylabel("xyz"[b] + " [m]")
@@ -181,8 +190,9 @@ def figure_generated_motions(
     """
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
+    from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(12.5, 4.2 * len(motions)))
+    fig = Figure(figsize=(13.5, 4.6 * len(motions)), layout="constrained")
     for r, m in enumerate(motions):
         frames = np.linspace(0, len(m["wrist"]) - 1, n_poses).round().astype(int)
         views = ((None, "3D"), ((0, 1), "front view (y-z)"), ((0, 2), "side view (x-z)"))
@@ -215,7 +225,10 @@ def figure_generated_motions(
                     color="tab:green",
                 )
             )
-            ax2.set_aspect("equal")
+            # equal scales by widening the limits: the narrow front view keeps a panel wide
+            # enough for its tick labels
+            ax2.set_aspect("equal", adjustable="datalim")
+            ax2.xaxis.set_major_locator(MaxNLocator(nbins=5))
             ax2.set_title(name)
             ax2.set_xlabel("xyz"[a] + " [m]")
             ax2.set_ylabel("xyz"[b] + " [m]")
