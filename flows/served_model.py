@@ -18,6 +18,7 @@ it under the case's name (``pcaimit-<case>``); serve it with::
 
 from __future__ import annotations
 
+import logging
 import warnings
 from pathlib import Path
 from typing import Any
@@ -146,14 +147,18 @@ def log_database_model(
     )
     x, y, z = db.workspace.region_bounds.mean(axis=(0, 1))
     example = pd.DataFrame({"x": [x], "y": [y], "z": [z]})
-    outputs = infer_signature(example, predict_motions(db, example)).outputs
-    signature = ModelSignature(inputs=inputs, outputs=outputs)
     previous = mlflow.get_tracking_uri()
     mlflow.set_tracking_uri(tracking_uri)
+    pyfunc_log = logging.getLogger("mlflow.pyfunc")
+    level = pyfunc_log.level
     try:
         with mlflow.start_run(run_id=run_id), warnings.catch_warnings():
             # the integer columns (region, counts) never miss values
             warnings.filterwarnings("ignore", message="Hint: Inferred schema contains integer")
+            outputs = infer_signature(example, predict_motions(db, example)).outputs
+            signature = ModelSignature(inputs=inputs, outputs=outputs)
+            # its warning that the model object is pickled: it is this module's own class
+            pyfunc_log.setLevel(logging.ERROR)
             return mlflow.pyfunc.log_model(
                 name="database-model",
                 python_model=DatabaseModel(db.arm),
@@ -167,4 +172,5 @@ def log_database_model(
                 pip_requirements=["pcaimit[pipeline]"],
             )
     finally:
+        pyfunc_log.setLevel(level)
         mlflow.set_tracking_uri(previous)
