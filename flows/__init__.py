@@ -10,7 +10,10 @@
 | ``pipeline`` | the Prefect flow ``pipeline`` and :func:`run_pipeline` |
 | ``runners`` | the task runners: threads, processes, Dask |
 | ``tracking`` | MLflow: one experiment per case, one run per pipeline run |
+| ``tracking_context`` | MLflow context tags, the demonstrations as a dataset, timestamps |
+| ``served_model`` | the database as an MLflow pyfunc model (served with ``mlflow models serve``) |
 | ``recording`` | Rerun: the review recording of a run and of a single generated motion |
+| ``deployment`` | the flow of the Prefect deployments (``prefect.yaml``) |
 | ``cli`` | the ``pcaimit`` command (``run``, ``generate``, ``compare``) |
 
 Nothing here is imported by :mod:`pcaimit`; importing :mod:`pcaimit_flows` itself imports

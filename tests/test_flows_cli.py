@@ -217,13 +217,16 @@ def test_compare_logs_one_mlflow_run_per_method(workdir, capsys):
         "cli.parser",
         "cli.run_command",
         "config",
+        "deployment",
         "environment",
         "pipeline",
         "progress",
         "recording",
         "runners",
+        "served_model",
         "tasks",
         "tracking",
+        "tracking_context",
     ],
 )
 def test_every_exported_name_resolves_and_all_is_sorted(module):
