@@ -8,17 +8,20 @@ optimiser iterations. Prefect's home and result store are the session's temporar
 from __future__ import annotations
 
 import shutil
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
+from mlflow.utils.git_utils import get_git_commit
 from pcaimit_flows.config import PipelineConfig
 from pcaimit_flows.pipeline import PipelineResult, run_pipeline
 from pcaimit_flows.runners import make_task_runner
 from prefect.testing.utilities import prefect_test_harness
 from rerun.chunk import RrdReader
 
+import pcaimit
 import pcaimit.evolution.generation as generation_module
 from pcaimit.case_study import bundled_demo_folder, run_case, write_case_outputs
 from pcaimit.evolution import EvolutionConfig
@@ -146,6 +149,24 @@ def test_flow_and_library_give_the_same_database_and_reports(runs, tmp_path):
     assert [r for r in seen if r.accepted > 0] == list(ref.evolution.reports)
 
 
+def test_two_runs_have_distinct_names_commit_tags_dataset_and_a_served_model(runs):
+    cfg, first, second, _ = runs
+    client = MlflowClient(tracking_uri=cfg.tracking_uri)
+    a, b = client.get_run(first.run_id), client.get_run(second.run_id)
+    assert a.info.run_name != b.info.run_name
+    assert a.info.status == b.info.status == "FINISHED"
+    commit = get_git_commit(str(Path(pcaimit.__file__).parent))
+    for run in (a, b):
+        if commit is not None:  # a checkout, not an installed wheel
+            assert run.data.tags["mlflow.source.git.commit"] == commit
+        (inp,) = run.inputs.dataset_inputs
+        assert inp.dataset.name == "table-demonstrations"
+    # same capture files, same digest
+    assert a.inputs.dataset_inputs[0].dataset.digest == b.inputs.dataset_inputs[0].dataset.digest
+    versions = client.search_model_versions("name='pcaimit-table'")
+    assert sorted(v.run_id for v in versions) == sorted([first.run_id, second.run_id])
+
+
 def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     cfg, first, _, _ = runs
     client = MlflowClient(tracking_uri=cfg.tracking_uri)
@@ -262,6 +283,40 @@ def test_interrupted_run_resumes_in_the_generation_it_stopped(runs, tmp_path, mo
     assert set(done.values()) == {"Cached"}, done
     assert states["export"] == "Completed"
     assert_same_database(kept, cfg.outputs / "database.npz")
+
+
+def test_two_runs_in_one_folder_compute_each_task_once(harness, tmp_path):
+    """The cache key's file locks (serializable isolation): two runs started together on
+    one result store compute every task once; the other run waits and reads the result."""
+    demos = _copy_demos(tmp_path / "demos")
+    ev = EvolutionConfig(max_generations=1, max_iterations=2)
+    cfgs = [
+        _config(tmp_path, demos, evolution=ev, out=tmp_path / f"runs{k}", track=False, record=False)
+        for k in range(2)
+    ]
+    results: list[PipelineResult | BaseException | None] = [None, None]
+    barrier = threading.Barrier(2)
+
+    def run(k: int) -> None:
+        barrier.wait()
+        try:
+            results[k] = run_pipeline(cfgs[k])
+        except BaseException as exc:  # reported below
+            results[k] = exc
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=900)
+    a, b = results
+    assert isinstance(a, PipelineResult) and isinstance(b, PipelineResult), results
+    assert set(a.states) == set(b.states)
+    twice = {n for n in a.states if a.states[n] == b.states[n] == "Completed"}
+    assert not twice, f"computed by both runs: {sorted(twice)}"
+    for name in a.states:
+        assert sorted([a.states[name], b.states[name]]) == ["Cached", "Completed"], name
+    assert_same_database(a.files["database.npz"], b.files["database.npz"])
 
 
 def test_dask_local_cluster_gives_the_same_database(runs, tmp_path):
