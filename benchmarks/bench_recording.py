@@ -5,7 +5,9 @@ logged with its own ``set_time`` + ``log`` calls (a 4-point line strip of should
 wrist and hand and its joints, 2 ``log`` calls per frame); now the arm is drawn from its
 URDF and each joint's whole trajectory goes out in one :func:`rerun.send_columns` call
 (:func:`pcaimit_flows.recording.log_arm_motion`). Both write to an ``.rrd`` file; the table
-gives the median over ``--repeats`` runs of the logging of one motion (the URDF's static
+gives the median over ``--repeats`` runs of the logging of one motion, flushed (encoded
+and written), as wall time and as the process's CPU time (all threads; steadier on a
+shared machine) (the URDF's static
 geometry included in the second row; the third row is the trajectory alone, the URDF
 geometry logged once per file, as for a recording of many motions of one arm).
 
@@ -71,17 +73,21 @@ def time_interleaved(writers, motion: Motion, arm: Arm, folder: Path, repeats: i
         rec.save(folder / f"{name}.rrd")
         streams[name] = rec
     times: dict[str, list[float]] = {name: [] for name in writers}
+    cpu: dict[str, list[float]] = {name: [] for name in writers}
     try:
         for i in range(-1, repeats):
             for name, write in writers.items():
-                t0 = time.perf_counter()
+                streams[name].flush()
+                t0, c0 = time.perf_counter(), time.process_time()
                 write(streams[name], f"world/m{i + 1}", motion, arm)
+                streams[name].flush()  # the encoding and writing of what was logged
                 if i >= 0:
                     times[name].append(time.perf_counter() - t0)
+                    cpu[name].append(time.process_time() - c0)
     finally:
         for rec in streams.values():
             rec.disconnect()
-    return times
+    return times, cpu
 
 
 def main() -> None:
@@ -107,13 +113,20 @@ def main() -> None:
         "send_columns, arm loaded": columns_arm_loaded,
     }
     with tempfile.TemporaryDirectory() as tmp:
-        rows = time_interleaved(writers, motion, arm, Path(tmp), args.repeats)
+        rows, cpu = time_interleaved(writers, motion, arm, Path(tmp), args.repeats)
     before = statistics.median(rows["frame by frame (before)"])
-    print(f"{'method':<28} | {'median [ms]':>11} | {'min [ms]':>8} | {'speed-up':>8}")
-    print(f"{'-' * 28}-|-{'-' * 11}-|-{'-' * 8}-|-{'-' * 8}")
+    before_cpu = statistics.median(cpu["frame by frame (before)"])
+    print(
+        f"{'method':<28} | {'wall median [ms]':>16} | {'speed-up':>8} | "
+        f"{'CPU median [ms]':>15} | {'speed-up':>8}"
+    )
+    print(f"{'-' * 28}-|-{'-' * 16}-|-{'-' * 8}-|-{'-' * 15}-|-{'-' * 8}")
     for name, times in rows.items():
-        med = statistics.median(times)
-        print(f"{name:<28} | {1e3 * med:>11.1f} | {1e3 * min(times):>8.1f} | {before / med:>7.1f}x")
+        med, med_cpu = statistics.median(times), statistics.median(cpu[name])
+        print(
+            f"{name:<28} | {1e3 * med:>16.1f} | {before / med:>7.1f}x | "
+            f"{1e3 * med_cpu:>15.1f} | {before_cpu / med_cpu:>7.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from pcaimit.evolution import GenerationReport, Population
 from pcaimit.robot import Arm
 
 from .cache_keys import code_version
-from .tracking_context import context_tags, demonstrations_dataset, now_ms
+from .tracking_context import context_tags, demonstrations_input, now_ms
 
 if TYPE_CHECKING:
     from pcaimit.case_study import CaseOutputs, CaseStudyResult
@@ -119,9 +119,6 @@ class RunTracker:
         (``task_runner``: the class name of the flow's task runner), the capture ``files``
         as its dataset input (:func:`demonstrations_dataset`), and, if
         ``config.system_metrics``, MLflow's system metrics (CPU, memory) every 10 s."""
-        from mlflow.entities import DatasetInput, InputTag
-        from mlflow.utils.mlflow_tags import MLFLOW_DATASET_CONTEXT
-
         uri = tracking_uri or default_tracking_uri()
         client = MlflowClient(tracking_uri=uri)
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)
@@ -154,16 +151,8 @@ class RunTracker:
             params=[Param(k, _flat(v)) for k, v in params.items()],
         )
         if files:
-            dataset = demonstrations_dataset(files, name=f"{config.name}-demonstrations")
-            client.log_inputs(
-                run.info.run_id,
-                datasets=[
-                    DatasetInput(
-                        dataset._to_mlflow_entity(),
-                        tags=[InputTag(MLFLOW_DATASET_CONTEXT, "training")],
-                    )
-                ],
-            )
+            inputs = [demonstrations_input(files, name=f"{config.name}-demonstrations")]
+            client.log_inputs(run.info.run_id, datasets=inputs)
         monitor = None
         if config.system_metrics:
             from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor

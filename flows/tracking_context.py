@@ -18,7 +18,7 @@ from typing import Any
 
 import pcaimit
 
-__all__ = ["context_tags", "demonstrations_dataset", "now_ms"]
+__all__ = ["context_tags", "demonstrations_dataset", "demonstrations_input", "now_ms"]
 
 
 def now_ms() -> int:
@@ -70,8 +70,25 @@ def demonstrations_dataset(files: Sequence[Path], *, name: str) -> Any:
     frame = pd.DataFrame(rows, columns=["file", "bytes", "sha256"])
     lines = "".join(f"{r['file']}:{r['sha256']}\n" for r in rows)
     digest = hashlib.sha256(lines.encode()).hexdigest()[:16]
-    folder = str(files[0].resolve().parent) if files else ""
+    folder = (files[0].resolve().parent if files else Path.cwd()).as_uri()
     with warnings.catch_warnings():
-        # the byte counts are integers that never miss values
-        warnings.filterwarnings("ignore", message="Hint: Inferred schema contains integer")
+        # a local folder matches two of MLflow's local source kinds, which are the same
+        warnings.filterwarnings("ignore", message="The specified dataset source can be")
         return from_pandas(frame, source=folder, name=name, digest=digest)
+
+
+def demonstrations_input(files: Sequence[Path], *, name: str) -> Any:
+    """:func:`demonstrations_dataset` as the dataset input of a run (context
+    ``training``), for :meth:`mlflow.tracking.MlflowClient.log_inputs`.
+
+    Returns:
+        :class:`mlflow.entities.DatasetInput`.
+    """
+    from mlflow.entities import DatasetInput, InputTag
+    from mlflow.utils.mlflow_tags import MLFLOW_DATASET_CONTEXT
+
+    with warnings.catch_warnings():
+        # the schema of the table: its byte counts are integers that never miss values
+        warnings.filterwarnings("ignore", message="Hint: Inferred schema contains integer")
+        entity = demonstrations_dataset(files, name=name)._to_mlflow_entity()
+    return DatasetInput(entity, tags=[InputTag(MLFLOW_DATASET_CONTEXT, "training")])

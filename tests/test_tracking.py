@@ -164,3 +164,16 @@ def test_the_database_is_served_as_a_registered_pyfunc_model(database, store, tm
         assert np.allclose(np.array(got["p"])[-1, :3], targets[k], atol=1e-9)
     # and the check can fail: the other target's motion is not this one's
     assert not np.allclose(np.array(answer[0]["p"]), database.generate(np.array(targets[1])).p)
+
+
+def test_system_metrics_are_off_by_default_and_stop_with_the_run(store, tmp_path):
+    files = sorted(TABLE.glob("*.c3d"))[:1]
+    assert _start(store, tmp_path, files).monitor is None
+    cfg = PipelineConfig(case="table", out=tmp_path / "runs", system_metrics=True)
+    tracker = RunTracker.start(
+        cfg, Arm.default(), n_demos=1, task_runner="T", tracking_uri=store, files=files
+    )
+    thread = tracker.monitor._process
+    assert thread is not None and thread.is_alive()
+    tracker.fail(RuntimeError("stop"))
+    assert tracker.monitor is None and not thread.is_alive()
