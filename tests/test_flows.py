@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import shutil
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from mlflow.tracking import MlflowClient
 from mlflow.utils.git_utils import get_git_commit
 from pcaimit_flows.config import PipelineConfig
 from pcaimit_flows.pipeline import PipelineResult, run_pipeline
+from pcaimit_flows.progress import _OBSERVER, observe
 from pcaimit_flows.runners import make_task_runner
 from prefect.testing.utilities import prefect_test_harness
 from rerun.chunk import RrdReader
@@ -317,6 +319,46 @@ def test_two_runs_in_one_folder_compute_each_task_once(harness, tmp_path):
     for name in a.states:
         assert sorted([a.states[name], b.states[name]]) == ["Cached", "Completed"], name
     assert_same_database(a.files["database.npz"], b.files["database.npz"])
+
+
+class _Recorder:
+    """A progress observer that keeps the offspring calls."""
+
+    def __init__(self) -> None:
+        self.offspring_calls: list[tuple[int, int, int]] = []
+
+    def stage(self, name: str, total: int) -> None:
+        pass
+
+    def advance(self, name: str) -> None:
+        pass
+
+    def offspring(self, generation: int, done: int, total: int) -> None:
+        self.offspring_calls.append((generation, done, total))
+
+    def generation(self, report, cached: bool) -> None:
+        pass
+
+
+def test_refresh_cache_recomputes_with_offspring_progress(runs):
+    """--refresh-cache on a full cache: every task computed again, the same database; the
+    observer sees the offspring of each generation counted from 0 to all of them."""
+    cfg0, first, _, kept = runs
+    cfg = replace(cfg0, refresh_cache=True, track=False, record=False)
+    recorder = _Recorder()
+    token = observe(recorder)
+    try:
+        res = run_pipeline(cfg)
+    finally:
+        _OBSERVER.reset(token)
+    assert set(res.states) == set(first.states)
+    assert set(res.states.values()) == {"Completed"}, res.states
+    assert_same_database(kept, res.files["database.npz"])
+    for report in res.case.evolution.reports:
+        calls = [c for c in recorder.offspring_calls if c[0] == report.generation]
+        if report.tried:
+            assert [d for _, d, _ in calls] == list(range(report.tried + 1))
+            assert {t for *_, t in calls} == {report.tried}
 
 
 def test_dask_local_cluster_gives_the_same_database(runs, tmp_path):
