@@ -1,17 +1,18 @@
 """Writing one generated motion to a Rerun recording: frame by frame against columns (issue 14).
 
-The review recording animates generated motions of the arm. Before issue 14 each frame was
-logged with its own ``set_time`` + ``log`` calls (a 4-point line strip of shoulder, elbow,
-wrist and hand and its joints, 2 ``log`` calls per frame); now the arm is drawn from its
-URDF and each joint's whole trajectory goes out in one :func:`rerun.send_columns` call
-(:func:`pcaimit_flows.recording.log_arm_motion`). Both write to an ``.rrd`` file; the table
-gives the median over ``--repeats`` runs of the logging of one motion, flushed (encoded
-and written), as wall time and as the process's CPU time (all threads; steadier on a
-shared machine) (the URDF's static
-geometry included in the second row; the third row is the trajectory alone, the URDF
-geometry logged once per file, as for a recording of many motions of one arm).
+Before issue 14 each frame of a motion was logged with its own ``set_time`` and two ``log``
+calls (a 4-point line strip of shoulder, elbow, wrist and hand, and its joints). Now the
+arm is drawn from its URDF and each joint's whole trajectory goes out in one
+:func:`rerun.send_columns` call. Rows: the old way; the new way for one motion with the
+URDF loaded with it (:func:`pcaimit_flows.recording.log_arm_motion`, what ``pcaimit
+generate --rrd`` writes); the new way as the review of a run writes its motions (one arm,
+loaded once per recording, performs them one after another:
+:func:`~pcaimit_flows.recording.send_joint_trajectory`). Every row also logs the wrist path
+and the target. Each writer has its own ``.rrd`` file; the table gives the median over
+``--repeats`` motions, flushed (encoded and written), as wall time and as the process's CPU
+time (all threads; steadier on a shared machine).
 
-    python benchmarks/bench_recording.py [--repeats 20]
+    python benchmarks/bench_recording.py [--repeats 40]
 """
 
 from __future__ import annotations
@@ -24,7 +25,13 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
-from pcaimit_flows.recording import arm_chain, log_arm_motion, log_urdf, send_joint_trajectory
+from pcaimit_flows.recording import (
+    arm_chain,
+    log_arm_motion,
+    log_motion_path,
+    log_urdf,
+    send_joint_trajectory,
+)
 
 from pcaimit.case_study import bundled_demo_folder, common_start
 from pcaimit.database import MotionDatabase
@@ -53,10 +60,12 @@ def columns(rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm) -> N
 
 
 def columns_arm_loaded(rec: rr.RecordingStream, entity: str, motion: Motion, arm: Arm) -> None:
-    """The trajectory alone: the URDF geometry logged once per recording (first call)."""
+    """The trajectory and wrist path: the URDF logged once per recording (first call), as
+    :func:`pcaimit_flows.recording.record_run` does (one arm performs every motion)."""
     tree = _TREES.get(id(rec))
     if tree is None:
         tree = _TREES[id(rec)] = log_urdf(rec, DEFAULT_URDF, "world/arm")
+    log_motion_path(rec, entity, motion, (200, 30, 30))
     send_joint_trajectory(rec, tree, "world/arm", motion.t, motion.q, arm.joint_names)
 
 
@@ -92,7 +101,7 @@ def time_interleaved(writers, motion: Motion, arm: Arm, folder: Path, repeats: i
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=40)
     args = parser.parse_args()
     arm = Arm.default()
     demos = retarget_folder(bundled_demo_folder("table"), arm)
@@ -109,8 +118,8 @@ def main() -> None:
     )
     writers = {
         "frame by frame (before)": frame_by_frame,
-        "send_columns + URDF (now)": columns,
-        "send_columns, arm loaded": columns_arm_loaded,
+        "columns + loading the URDF": columns,
+        "columns (the review's case)": columns_arm_loaded,
     }
     with tempfile.TemporaryDirectory() as tmp:
         rows, cpu = time_interleaved(writers, motion, arm, Path(tmp), args.repeats)

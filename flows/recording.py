@@ -4,9 +4,10 @@
 shelf) in the arm's z-up base frame, the condition sets coloured by state on the
 ``generation`` timeline (red unreachable, grey empty, green filled, orange filled or
 improved in that generation), the demonstrations, each generation's primitives, the torque
-curve (Fig. 4.3), and generated motions of the arm on the ``time`` timeline: the arm drawn
-from its URDF (its ``<visual>`` geometry, through :mod:`rerun.urdf`) and animated with the
-motion's joint trajectory. Whole trajectories are sent as columns (:func:`rerun.send_columns`,
+curve (Fig. 4.3), and generated motions on the ``time`` timeline: the arm drawn from its
+URDF (its ``<visual>`` geometry, through :mod:`rerun.urdf`, loaded once) performs them one
+after another, animated with each motion's joint trajectory; their wrist paths and targets
+stay drawn. Whole trajectories are sent as columns (:func:`rerun.send_columns`,
 one call per joint), not frame by frame. Files are written to a temporary name and renamed
 when the stream is closed (the footer is written on close), so a reader never sees half a
 recording.
@@ -40,6 +41,7 @@ __all__ = [
     "joint_quaternions",
     "joint_transform_columns",
     "log_arm_motion",
+    "log_motion_path",
     "log_urdf",
     "record_motion",
     "record_run",
@@ -54,6 +56,9 @@ _GREEN = (40, 160, 60)
 _ORANGE = (255, 140, 0)
 _BLUE = (38, 110, 220)
 _BROWN = (139, 90, 43)
+
+#: Seconds between two motions of the review on the ``time`` timeline.
+_PAUSE = 0.5
 
 #: The transform frame of the ``world`` entity (Rerun's implicit, entity-derived frame).
 _WORLD_FRAME = "tf#/world"
@@ -153,6 +158,22 @@ def log_urdf(rec: rr.RecordingStream, urdf: Path, entity: str) -> UrdfTree:
     return tree
 
 
+def log_motion_path(
+    rec: rr.RecordingStream, entity: str, motion: Motion, color: Sequence[int]
+) -> None:
+    """The wrist path and the target of a motion (static), in ``color`` (RGB)."""
+    rec.log(
+        f"{entity}/wrist_path",
+        rr.LineStrips3D([motion.p[:, :3]], colors=[color], radii=0.003),
+        static=True,
+    )
+    rec.log(
+        f"{entity}/target",
+        rr.Points3D([motion.p[-1, :3]], radii=0.015, colors=[color]),
+        static=True,
+    )
+
+
 def log_arm_motion(
     rec: rr.RecordingStream,
     entity: str,
@@ -174,16 +195,7 @@ def log_arm_motion(
         urdf: the arm's URDF, with ``<visual>`` geometry.
         color: RGB of the wrist path and target.
     """
-    rec.log(
-        f"{entity}/wrist_path",
-        rr.LineStrips3D([motion.p[:, :3]], colors=[color], radii=0.003),
-        static=True,
-    )
-    rec.log(
-        f"{entity}/target",
-        rr.Points3D([motion.p[-1, :3]], radii=0.015, colors=[color]),
-        static=True,
-    )
+    log_motion_path(rec, entity, motion, color)
     prefix = f"{entity}/arm"
     tree = log_urdf(rec, urdf, prefix)
     send_joint_trajectory(rec, tree, prefix, motion.t, motion.q, joint_names)
@@ -227,7 +239,13 @@ def send_joint_trajectory(
 
 def joint_quaternions(joints: Sequence[UrdfJoint], q: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rotation of each revolute URDF joint's child frame in its parent frame, per step:
-    ``R(origin rpy) Rot(axis, q)`` (one vectorised :mod:`scipy.spatial.transform` call).
+    ``R(origin rpy) Rot(axis, q)``.
+
+    With ``Q0`` the quaternion of the origin and ``Q1 = Q0 (axis, 0)`` (the origin followed
+    by a half turn about the axis), the rotation by ``q`` about the axis gives
+    ``Q(q) = cos(q/2) Q0 + sin(q/2) Q1``: two constant quaternions per joint (one
+    :mod:`scipy.spatial.transform` call for all joints), then a sine and a cosine per step
+    (2.2 ms through scipy per 201-step, 7-joint trajectory; 0.1 ms this way).
 
     Args:
         joints: revolute joints, ``n_joints`` of them.
@@ -238,13 +256,17 @@ def joint_quaternions(joints: Sequence[UrdfJoint], q: NDArray[np.float64]) -> ND
         :meth:`rerun.urdf.UrdfJoint.compute_transform` gives one value at a time).
     """
     q = np.asarray(q, dtype=np.float64)
-    n_steps, n_joints = q.shape
+    n_joints = q.shape[1]
     axes = np.array([j.axis for j in joints], dtype=np.float64).reshape(n_joints, 3)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     # URDF rpy: fixed-axis roll, pitch, yaw = extrinsic x-y-z
     rpy = np.array([j.origin_rpy for j in joints], dtype=np.float64).reshape(n_joints, 3)
-    origin = Rotation.from_euler("xyz", np.tile(rpy, (n_steps, 1)))
-    turn = Rotation.from_rotvec((q[:, :, None] * axes[None]).reshape(-1, 3))
-    return np.asarray((origin * turn).as_quat()).reshape(n_steps, n_joints, 4)
+    origin = Rotation.from_euler("xyz", rpy)
+    half_turn = Rotation.from_quat(np.hstack([axes, np.zeros((n_joints, 1))]))
+    q0 = origin.as_quat(canonical=False)
+    q1 = (origin * half_turn).as_quat(canonical=False)
+    half = 0.5 * q
+    return np.cos(half)[..., None] * q0 + np.sin(half)[..., None] * q1
 
 
 def joint_transform_columns(joint: UrdfJoint, quaternions: NDArray[np.float64], prefix: str) -> Any:
@@ -253,7 +275,7 @@ def joint_transform_columns(joint: UrdfJoint, quaternions: NDArray[np.float64], 
 
     :meth:`rerun.urdf.UrdfJoint.compute_transform_columns` gives the same transforms but
     builds them from Python lists: 0.75 ms per joint and 201 steps, against 0.2 ms here
-    with :func:`joint_quaternions` (``benchmarks/bench_recording.py``).
+    (``benchmarks/bench_recording.py``).
 
     Args:
         joint: a revolute joint of the arm's URDF.
@@ -370,16 +392,15 @@ def record_run(
         rec.log("plots/coverage/fraction", rr.SeriesLines(names="filled / reachable"), static=True)
         targets = random_targets(result, n_motions, np.random.default_rng(seed + 1))
         palette = [(200, 30, 30), (30, 130, 200), (120, 60, 180), (20, 150, 120)]
+        # one arm, loaded once, performs the motions one after another on the time timeline
+        tree = log_urdf(rec, urdf, "world/arm")
+        start = 0.0
         for k, x in enumerate(targets):
             motion = db.generate(x)
-            log_arm_motion(
-                rec,
-                f"world/motions/m{k}",
-                motion,
-                db.arm.joint_names,
-                urdf,
-                palette[k % len(palette)],
-            )
+            log_motion_path(rec, f"world/motions/m{k}", motion, palette[k % len(palette)])
+            t = np.asarray(motion.t, dtype=np.float64) + start
+            send_joint_trajectory(rec, tree, "world/arm", t, motion.q, db.arm.joint_names)
+            start = float(t[-1]) + _PAUSE
 
     return _save(path, f"{result.case}-review", write, motion=False)
 

@@ -226,10 +226,13 @@ def test_recording_reads_back(runs):
     assert has("/world/condition_sets", "generation")
     assert has("/world/primitives", "generation")
     assert has("/plots/torque/average", "generation")
-    assert any(
-        line.startswith("/world/motions/m0/arm/joints/") and "'time'" in line for line in lines
-    )
-    assert any("/world/motions/m0/arm/" in line and "/visual_geometries/" in line for line in lines)
+    # one arm from the URDF performs the motions one after another
+    assert has("/world/motions/m0/wrist_path", None)
+    joints = {
+        ln.split()[0] for ln in lines if ln.startswith("/world/arm/joints/") and "'time'" in ln
+    }
+    assert len(joints) == 7, joints
+    assert any(ln.startswith("/world/arm/") and "/visual_geometries/" in ln for ln in lines)
     stream = (
         reader.store().stream().filter(content="/world/condition_sets", has_timeline="generation")
     )
