@@ -290,6 +290,28 @@ def test_interrupted_run_resumes_in_the_generation_it_stopped(runs, tmp_path, mo
     assert_same_database(kept, cfg.outputs / "database.npz")
 
 
+def test_ctrl_c_marks_the_mlflow_run_killed_with_an_error_tag(runs, tmp_path, monkeypatch):
+    cfg0, *_ = runs
+    cfg = _config(tmp_path, cfg0.demo_folder, record=False)
+    real = generation_module.select_survivors
+
+    def interrupted(population, *args, **kwargs):
+        if population.generation == 1:
+            raise KeyboardInterrupt
+        return real(population, *args, **kwargs)
+
+    monkeypatch.setattr(generation_module, "select_survivors", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_pipeline(cfg)
+    client = MlflowClient(tracking_uri=cfg.tracking_uri)
+    (run,) = client.search_runs(
+        [client.get_experiment_by_name("pcaimit-table").experiment_id],
+        filter_string="tags.error_type = 'KeyboardInterrupt'",
+    )
+    assert run.info.status == "KILLED"
+    assert run.data.tags["error"].startswith("KeyboardInterrupt")
+
+
 def test_two_runs_in_one_folder_compute_each_task_once(harness, tmp_path):
     """The cache key's file locks (serializable isolation): two runs started together on
     one result store compute every task once; the other run waits and reads the result."""
