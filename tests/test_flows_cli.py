@@ -96,6 +96,50 @@ def test_bad_arguments_exit_2_with_one_line(workdir, capsys, argv, words):
     nothing_written(workdir)
 
 
+def test_an_output_folder_that_cannot_be_made_is_refused_before_anything_runs(workdir, capsys):
+    (workdir / "runs").write_text("a file where the outputs should go")
+    line = one_error_line(capsys, ["run", "--out", "runs", "--no-track"])
+    assert "runs is a file, not a folder" in line, line
+    assert not (workdir / "mlflow.db").exists()
+
+
+def test_generate_csv_into_a_folder_is_one_line(workdir, capsys, database):
+    (workdir / "m.csv").mkdir()
+    line = one_error_line(
+        capsys,
+        ["generate", "--db", str(database), "--target", "0.3", "-0.1", "-0.25", "--csv", "m.csv"],
+    )
+    assert "m.csv: is a folder; expected a file name" in line, line
+
+
+@pytest.mark.parametrize(
+    ("robot", "words"),
+    [
+        ([1, 2], "expected a JSON object, got list"),
+        ({"joints": ["a"] * 7}, "field 'urdf' must name the URDF file"),
+        ({"urdf": "arm.urdf", "joints": "abc"}, "field 'joints' must be a list of 7 joint names"),
+        (
+            {"urdf": "arm.urdf", "joints": ["a"] * 7, "thumb": 5},
+            "field 'thumb' must be a frame name or null, got 5",
+        ),
+        (
+            {"urdf": "arm.urdf", "joints": ["a"] * 7, "rest_posture": "abc"},
+            "field 'rest_posture' must be a list",
+        ),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 6}, "expected 7 arm joints, got 6"),
+        ({"urdf": "arm.urdf", "joints": ["a"] * 7, "hands": 2}, "unknown fields ['hands']"),
+    ],
+)
+def test_bad_robot_json_is_one_line_naming_the_field(workdir, capsys, robot, words):
+    import json
+
+    (workdir / "robot.json").write_text(json.dumps(robot))
+    line = one_error_line(capsys, ["run", "--robot", "robot.json", "--no-track"])
+    assert words in line and "robot.json" in line, line
+    (workdir / "robot.json").unlink()
+    nothing_written(workdir)
+
+
 def test_empty_demo_folder(workdir, capsys):
     (workdir / "empty").mkdir()
     line = one_error_line(capsys, ["run", "--demos", "empty"])
@@ -202,8 +246,12 @@ def test_compare_logs_one_mlflow_run_per_method(workdir, capsys):
     assert "DMP" in names and "ProMP" in names and "GMR" in names
     for r in methods:
         assert r.data.tags["mlflow.parentRunId"] == parents[0].info.run_id
-        assert "Sshape.loo_rmse_mm" in r.data.metrics
-    assert (workdir / "cmp" / "summary.csv").is_file()
+        keys = set(r.data.metrics)
+        assert {"positions.Sshape.loo_rmse_mm", "velocities.Sshape.loo_rmse_mm"} & keys, keys
+        assert {"positions.mean_loo_rmse_mm", "velocities.mean_loo_rmse_mm"} & keys, keys
+    promp = next(r for r in methods if r.data.tags["method"] == "ProMP").data.metrics
+    assert "positions.Sshape.loo_rmse_mm" in promp and "velocities.Sshape.loo_rmse_mm" in promp
+    assert (workdir / "cmp" / "means.csv").is_file()
 
 
 @pytest.mark.parametrize(

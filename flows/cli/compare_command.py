@@ -10,24 +10,32 @@ from typing import Any
 __all__ = ["compare_command", "fitted_summary"]
 
 
-def fitted_summary(summary: Any, width: int | None = None) -> str:
-    """The comparison's summary table, wrapped into blocks of columns that fit ``width``
-    characters (default the terminal's width), then the legend of the columns, wrapped.
+def fitted_summary(means: Any, width: int | None = None) -> str:
+    """:func:`pcaimit.comparison.run.format_summary` fitted to ``width`` characters
+    (default the terminal's width): the table wrapped into blocks of columns, the
+    explanations and the legend below it wrapped line by line.
 
     Args:
-        summary: :attr:`pcaimit.comparison.run.ComparisonResult.summary` (a DataFrame
-            indexed by shape and method).
+        means: :attr:`pcaimit.comparison.run.ComparisonResult.means` (a DataFrame).
         width: characters per line.
     """
-    from pcaimit.comparison.run import COLUMNS
+    from pcaimit.comparison.run import format_summary
 
     width = width if width is not None else shutil.get_terminal_size((100, 24)).columns
-    text = summary.to_string(float_format=lambda v: f"{v:.4g}", line_width=width)
-    legend = [
-        textwrap.fill(f"{k}: {v}", width=width, initial_indent="  ", subsequent_indent="    ")
-        for k, v in COLUMNS.items()
-    ]
-    return f"{text}\n\ncolumns:\n" + "\n".join(legend)
+    table = means.to_string(float_format=lambda v: f"{v:.4g}", line_width=width)
+    # everything after the table (format_summary's table has no blank line inside)
+    notes = format_summary(means).split("\n\n", 1)[1]
+    lines = []
+    for line in notes.splitlines():
+        indent = line[: len(line) - len(line.lstrip())]
+        lines.append(
+            textwrap.fill(
+                line, width=width, subsequent_indent=indent + "  ", break_on_hyphens=False
+            )
+            if line
+            else ""
+        )
+    return table + "\n\n" + "\n".join(lines)
 
 
 def compare_command(args: argparse.Namespace) -> int:
@@ -38,8 +46,8 @@ def compare_command(args: argparse.Namespace) -> int:
     from pcaimit.comparison.threads import limit_blas_threads
 
     limit_blas_threads(1)
-    result = run_comparison(args.out, args.shapes, quick=args.quick)
-    print(fitted_summary(result.summary))
+    result = run_comparison(args.out, args.shapes, protocols=args.protocols, quick=args.quick)
+    print(fitted_summary(result.means))
     print(f"wrote {len(result.files)} files to {args.out} in {result.seconds:.1f} s")
     if not args.no_track:
         from ..tracking import default_tracking_uri, log_comparison

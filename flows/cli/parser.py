@@ -103,6 +103,18 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     )
     run.add_argument("--lam", type=float, default=ev.lam, help="ridge parameter of Eq. 2.10")
     run.add_argument("--radius", type=float, default=ev.radius, help="parent radius [m]")
+    run.add_argument(
+        "--online-prior",
+        choices=["ridge", "gaussian"],
+        default="ridge",
+        help="online generation of the exported database: Eq. 2.10-2.12 or the gaussian prior",
+    )
+    run.add_argument(
+        "--online-components",
+        type=int,
+        default=3,
+        help="principal components per dimension used online (ridge; the thesis uses 3)",
+    )
     run.add_argument("--seed", type=int, default=0, help="seed of the recorded motions' targets")
     run.add_argument("--n-check", type=int, default=200, help="targets of the online check")
     run.add_argument("--out", type=Path, default=Path("runs"), help="outputs go to OUT/<case>/")
@@ -169,7 +181,14 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
         formatter_class=_Formatter,
     )
     cmp_.add_argument("--out", type=Path, default=Path("runs/comparison"), help="output folder")
-    cmp_.add_argument("--shapes", nargs="+", default=["Sshape", "WShape"], help="LASA shapes")
+    cmp_.add_argument("--shapes", nargs="+", help="LASA shapes (default: all 30)")
+    cmp_.add_argument(
+        "--protocols",
+        nargs="+",
+        choices=["positions", "velocities"],
+        default=["positions", "velocities"],
+        help="start/goal positions only, and positions plus the demonstration's end velocities",
+    )
     cmp_.add_argument("--quick", action="store_true", help="small, fast configuration")
     cmp_.add_argument("--no-track", action="store_true", help="no MLflow runs")
 

@@ -54,7 +54,9 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     Raises:
         UsageError, PcaimitError: a bad argument or bad input (one line, exit status 2).
     """
+    from pcaimit.atomic_write import check_writable_folder
     from pcaimit.case_study import read_demonstrations
+    from pcaimit.database import OnlineSettings
     from pcaimit.evolution import EvolutionConfig
     from pcaimit.workspace import load_workspace
 
@@ -73,12 +75,11 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
         if v is not None
     }
     evolution = replace(EvolutionConfig(), **changes)
+    online = OnlineSettings(n_components=args.online_components, prior=args.online_prior)
     robot = RobotSpec()
     if args.robot is not None:
         raw = _read_json(args.robot, "robot")
-        if not isinstance(raw, dict):
-            raise UsageError(f"{args.robot}: expected a JSON object")
-        robot = RobotSpec.from_dict(raw, base=args.robot.parent)
+        robot = RobotSpec.from_dict(raw, base=args.robot.parent, source=str(args.robot))
     robot.build()  # a misspelt joint or frame fails here, before any server starts
     marker_map = _marker_map(args.marker_map)
     if len(args.case) > 1 and args.demos is not None:
@@ -91,6 +92,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             demos_dir=args.demos,
             pattern=args.pattern,
             evolution=evolution,
+            online=online,
             robot=robot,
             marker_map=marker_map,
             out=args.out,
@@ -103,6 +105,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             refresh_cache=args.refresh_cache,
         )
         read_demonstrations(cfg.demo_files(), cfg.marker_map)
+        check_writable_folder(cfg.outputs)
         configs.append(cfg)
     return configs
 
