@@ -25,13 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from pcaimit.errors import MocapFormatError, MocapFormatWarning
-from pcaimit.mocap._common import (
-    build_marker_set,
-    check_field_count,
-    metres_per_unit,
-    parse_float,
-    read_text,
-)
+from pcaimit.mocap._common import build_marker_set, metres_per_unit, parse_float, read_text
+from pcaimit.mocap.data_rows import parse_data_rows
 from pcaimit.mocap.marker_set import MarkerSet
 
 __all__ = ["read_trc", "write_trc"]
@@ -102,21 +97,25 @@ def read_trc(path: str | Path, *, strict: bool = False) -> MarkerSet:
             f"{path}: line 4 names {len(names)} markers but NumMarkers is {n_markers}"
         )
     width = 2 + 3 * n_markers
-    rows: list[list[float]] = []
-    frame_numbers: list[float] = []
-    for line_no, line in enumerate(lines[5:], start=6):
-        if not line.strip(delimiter + " \t"):
-            continue
-        parts = line.split(delimiter)
-        where = f"line {line_no}"
-        check_field_count(parts, width, path, f"{where} (Frame#, Time, 3 x {n_markers} values)")
-        frame_numbers.append(parse_float(parts[0], path, f"{where}, Frame#"))
-        rows.append(
-            [parse_float(v, path, f"{where}, column {k + 3}") for k, v in enumerate(parts[2:width])]
-        )
-    if not rows:
+    data = [
+        (line_no, line)
+        for line_no, line in enumerate(lines[5:], start=6)
+        if line.strip(delimiter + " \t")
+    ]
+    if not data:
         raise MocapFormatError(f"{path}: the file holds no data rows")
-    frames = np.asarray(frame_numbers)
+    values = parse_data_rows(
+        [line for _, line in data],
+        [line_no for line_no, _ in data],
+        delimiter,
+        width,
+        [0, *range(2, width)],  # Frame# and the coordinates (Time is not read)
+        path,
+        f"Frame#, Time, 3 x {n_markers} values",
+        names={0: "Frame#"},
+    )
+    frames = values[:, 0]
+    rows = values[:, 1:]
     if np.isnan(frames).any() or (np.diff(frames) != 1.0).any():
         raise MocapFormatError(f"{path}: Frame# column is not consecutive (rows lost or reordered)")
     if len(rows) != n_frames_header:
@@ -126,7 +125,7 @@ def read_trc(path: str | Path, *, strict: bool = False) -> MarkerSet:
         if strict or len(rows) > n_frames_header:
             raise MocapFormatError(message)
         warnings.warn(message + "; reading the rows present", MocapFormatWarning, stacklevel=2)
-    positions = np.asarray(rows, dtype=np.float64).reshape(len(rows), n_markers, 3) * scale
+    positions = rows.reshape(len(rows), n_markers, 3) * scale
     return build_marker_set(names, positions, rate, path)
 
 

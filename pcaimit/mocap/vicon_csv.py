@@ -21,13 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from pcaimit.errors import MocapFormatError
-from pcaimit.mocap._common import (
-    build_marker_set,
-    check_field_count,
-    metres_per_unit,
-    parse_float,
-    read_text,
-)
+from pcaimit.mocap._common import build_marker_set, metres_per_unit, parse_float, read_text
+from pcaimit.mocap.data_rows import parse_data_rows
 from pcaimit.mocap.marker_set import MarkerSet
 
 __all__ = ["read_vicon_csv"]
@@ -111,28 +106,28 @@ def read_vicon_csv(path: str | Path) -> MarkerSet:
     for j in range(3 * n_markers):
         unit = unit_row[2 + j] if 2 + j < len(unit_row) else ""
         scales[j] = metres_per_unit(unit, path, f"line {head + 5} (units), column {j + 3}")
-    rows: list[list[float]] = []
-    frames: list[float] = []
     data = lines[head + 5 :]
+    end = len(data)
     for k, line in enumerate(data):
-        line_no = head + 6 + k
         if not line.strip(", \t"):
-            _check_section_end(data[k + 1 :], line_no, path)
+            _check_section_end(data[k + 1 :], head + 6 + k, path)
+            end = k
             break
-        parts = line.split(",")
-        where = f"line {line_no}"
-        check_field_count(parts, n_columns, path, where)
-        frames.append(parse_float(parts[0], path, f"{where}, Frame"))
-        rows.append(
-            [
-                parse_float(v, path, f"{where}, column {k + 3}")
-                for k, v in enumerate(parts[2:n_columns])
-            ]
-        )
-    if not rows:
+    if end == 0:
         raise MocapFormatError(f"{path}: the '{_SECTION}' section holds no frames")
-    frame_arr = np.asarray(frames)
+    values = parse_data_rows(
+        data[:end],
+        range(head + 6, head + 6 + end),
+        ",",
+        n_columns,
+        [0, *range(2, n_columns)],  # Frame and the coordinates (Sub Frame is not read)
+        path,
+        "",
+        names={0: "Frame"},
+    )
+    frame_arr = values[:, 0]
+    rows = values[:, 1:]
     if np.isnan(frame_arr).any() or (np.diff(frame_arr) != 1.0).any():
         raise MocapFormatError(f"{path}: Frame column is not consecutive (rows lost or reordered)")
-    positions = (np.asarray(rows, dtype=np.float64) * scales).reshape(len(rows), n_markers, 3)
+    positions = (rows * scales).reshape(len(rows), n_markers, 3)
     return build_marker_set(names, positions, rate, path)
