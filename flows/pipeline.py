@@ -71,6 +71,8 @@ class PipelineResult:
         run_id: the MLflow run, or ``None`` when not tracked.
         tracking_uri: where the MLflow run is.
         seconds: wall time per stage in [s].
+        model_uri: the registered model version of the database
+            (``models:/pcaimit-<case>/<version>``), or ``None`` when not tracked.
     """
 
     case: CaseStudyResult
@@ -80,6 +82,7 @@ class PipelineResult:
     run_id: str | None
     tracking_uri: str | None
     seconds: dict[str, float]
+    model_uri: str | None = None
 
     @property
     def n_cached(self) -> int:
@@ -229,10 +232,10 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         outputs = replace(outputs, files={n: published[n] for n in outputs.files})
         observer.advance("outputs")
         seconds["outputs"] = time.perf_counter() - t3
-        run_id = uri = None
+        run_id = uri = model = None
         if tracker is not None:
             tracker.finish(result, outputs, published, states=states)
-            run_id, uri = tracker.run_id, tracker.tracking_uri
+            run_id, uri, model = tracker.run_id, tracker.tracking_uri, tracker.model_uri
         return PipelineResult(
             case=result,
             outputs=outputs,
@@ -241,6 +244,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             run_id=run_id,
             tracking_uri=uri,
             seconds=seconds,
+            model_uri=model,
         )
     except BaseException as exc:
         if tracker is not None:

@@ -18,6 +18,8 @@ it under the case's name (``pcaimit-<case>``); serve it with::
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import warnings
 from pathlib import Path
@@ -159,18 +161,21 @@ def log_database_model(
             signature = ModelSignature(inputs=inputs, outputs=outputs)
             # its warning that the model object is pickled: it is this module's own class
             pyfunc_log.setLevel(logging.ERROR)
-            return mlflow.pyfunc.log_model(
-                name="database-model",
-                python_model=DatabaseModel(db.arm),
-                artifacts={
-                    "database": str(database),
-                    "manifest": str(database.with_suffix(".json")),
-                },
-                signature=signature,
-                input_example=example,
-                registered_model_name=f"pcaimit-{case}",
-                pip_requirements=["pcaimit[pipeline]"],
-            )
+            # the registry prints "Successfully registered ..." on stderr, into the progress
+            # display; the caller reports the version
+            with contextlib.redirect_stderr(io.StringIO()):
+                return mlflow.pyfunc.log_model(
+                    name="database-model",
+                    python_model=DatabaseModel(db.arm),
+                    artifacts={
+                        "database": str(database),
+                        "manifest": str(database.with_suffix(".json")),
+                    },
+                    signature=signature,
+                    input_example=example,
+                    registered_model_name=f"pcaimit-{case}",
+                    pip_requirements=["pcaimit[pipeline]"],
+                )
     finally:
         pyfunc_log.setLevel(level)
         mlflow.set_tracking_uri(previous)

@@ -103,6 +103,7 @@ class RunTracker:
     run_id: str
     tracking_uri: str
     monitor: Any = field(default=None, repr=False)
+    model_uri: str | None = None
 
     @classmethod
     def start(
@@ -245,9 +246,10 @@ class RunTracker:
         if database is not None:
             from .served_model import log_database_model
 
-            log_database_model(
+            info = log_database_model(
                 self.run_id, self.tracking_uri, database, result.database, case=result.case
             )
+            self.model_uri = f"models:/pcaimit-{result.case}/{info.registered_model_version}"
         self._stop_monitor()
         self.client.set_terminated(self.run_id, "FINISHED")
 

@@ -149,6 +149,9 @@ def summary(res: Any, wall: float, width: int | None = None) -> str:
         rows.append(("recording", f"{rrd}  (view: rerun {rrd})"))
     if res.run_id is not None:
         rows.append(("MLflow run", f"{res.run_id} in experiment pcaimit-{case.case}"))
+        if getattr(res, "model_uri", None):
+            serve = f"mlflow models serve -m {res.model_uri} --env-manager local"
+            rows.append(("MLflow model", f"{res.model_uri}  (serve: {serve})"))
         rows.append(("MLflow view", f"mlflow ui --backend-store-uri {res.tracking_uri}"))
     return aligned_block(f"[{case.case}] done in {wall:.1f} s", rows, width)
 
