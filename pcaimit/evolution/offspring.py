@@ -30,22 +30,25 @@ returned.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from pcaimit.errors import PcaimitError, UnreachableTargetError
+from pcaimit.errors import InvalidValueError, PcaimitError
 from pcaimit.evolution.config import EvolutionConfig
+from pcaimit.evolution.offspring_problem import OffspringProblem, OffspringTask
 from pcaimit.evolution.population import Primitive
+from pcaimit.evolution.thesis_offspring import thesis_problem
+from pcaimit.human_likeness import peak_mean_speed, wrist_speed
 from pcaimit.reconstruction.boundary_conditions import boundary_functional
 from pcaimit.reconstruction.curve_fitting import correction_operator
+from pcaimit.reconstruction.lowpass import lowpass_operator
 from pcaimit.reconstruction.operators import boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension
 from pcaimit.reconstruction.ridge_regression import ridge_gain
 from pcaimit.robot.arm import Arm
-from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
 
 __all__ = [
     "OffspringProblem",
@@ -60,25 +63,6 @@ _PENALTY = 1e3
 
 
 @dataclass(frozen=True)
-class OffspringTask:
-    """Everything one offspring needs; independent of every other offspring.
-
-    Attributes:
-        index: the condition set.
-        target: ``[x, y, z, q_E]`` of the condition set, shape ``(4,)``.
-        start: the common start position, shape ``(4,)``.
-        parents: augmented trajectories of the parents, shape ``(n_parents, n_steps, 4)``.
-        generation: the generation being computed.
-    """
-
-    index: int
-    target: NDArray[np.float64]
-    start: NDArray[np.float64]
-    parents: NDArray[np.float64]
-    generation: int
-
-
-@dataclass(frozen=True)
 class OffspringResult:
     """Outcome of :func:`make_offspring`.
 
@@ -88,6 +72,9 @@ class OffspringResult:
         reason: why it was rejected (``""`` when not).
         initial_cost: torque cost at ``gamma_0`` (NaN if infeasible).
         n_evaluations: objective evaluations of the optimiser.
+        fallback: dimensions whose boundary conditions Eq. 3.2 could not meet within
+            Eq. 3.6 (``method="thesis"`` only; see
+            :mod:`pcaimit.evolution.thesis_offspring`), ``{dimension: reason}``.
     """
 
     index: int
@@ -95,6 +82,7 @@ class OffspringResult:
     reason: str
     initial_cost: float
     n_evaluations: int
+    fallback: dict[int, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -112,58 +100,15 @@ def _reject(
     return OffspringResult(task.index, None, reason, initial, n)
 
 
-@dataclass(frozen=True)
-class OffspringProblem:
-    """The optimisation problem of Eq. 3.5 in normalised coefficients ``z`` in [-1, 1].
-
-    ``gamma = gamma0 + sigma * z`` (Eq. 3.6 becomes ``-1 <= z <= 1``);
-    ``p(z) = p_base + B gamma`` meets the boundary conditions exactly for every ``z``.
-
-    Attributes:
-        gamma0: ridge coefficients (Eq. 2.10), shape ``(n_dims, m)``.
-        sigma: bound half-widths, shape ``(n_dims, m)`` (0 for absent components).
-        B: ``dp/dgamma`` per dimension, shape ``(n_dims, n_steps, m)``.
-        p_base: ``p`` at ``gamma = 0``, shape ``(n_steps, n_dims)``.
-    """
-
-    gamma0: NDArray[np.float64]
-    sigma: NDArray[np.float64]
-    B: NDArray[np.float64]
-    p_base: NDArray[np.float64]
-
-    @property
-    def free(self) -> NDArray[np.bool_]:
-        """Mask of the coefficients with non-zero bounds, flattened ``(n_dims * m,)``."""
-        return self.sigma.reshape(-1) > 0
-
-    def trajectory(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``p(z)`` of Eq. 3.2 with the Hermite fitting, shape ``(n_steps, n_dims)``."""
-        gamma = self.gamma0 + self.sigma * z.reshape(self.gamma0.shape)
-        return self.p_base + np.einsum("kti,ki->tk", self.B, gamma)
-
-    def cost_and_gradient(
-        self, z: NDArray[np.float64], arm: Arm, dt: float
-    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
-        """Torque cost (Eq. 3.4) of ``p(z)`` and its gradient ``df/dz``.
-
-        Returns:
-            ``(f, df/dz (n_dims * m,), p, q)``, or ``None`` when IK fails or the arm is
-            singular at some frame.
-        """
-        p = self.trajectory(z)
-        try:
-            q = arm.ik(p, arm.rest_posture)
-            jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)
-        except UnreachableTargetError:
-            return None
-        tc = arm.torque_cost_gradient(q, dt)
-        df_dp = np.einsum("tj,tjk->tk", tc.gradient, jinv)  # (n_steps, n_dims)
-        df_dgamma = np.einsum("tk,kti->ki", df_dp, self.B)
-        return tc.value, (df_dgamma * self.sigma).reshape(-1), p, q
-
-
-def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> OffspringProblem:
+def offspring_problem(
+    task: OffspringTask, config: EvolutionConfig, *, dt: float | None = None
+) -> OffspringProblem:
     """Set up Eq. 3.2-3.6 for a task (PCA of the parents, ridge start, bounds).
+
+    Args:
+        task: condition set, start and parents.
+        config: the evolution settings.
+        dt: sampling period in [s]; needed when ``config.component_cutoff`` is set.
 
     Raises:
         DegenerateDataError: the parents carry no variance in some dimension.
@@ -173,6 +118,10 @@ def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> Offspring
     m = config.n_components
     fit = pca_per_dimension(parents, m)
     mean, C = fit.mean, fit.components  # (n_steps, n_dims), (n_dims, m, n_steps)
+    if config.start_cutoff is not None:
+        if dt is None:
+            raise InvalidValueError("dt: needed with EvolutionConfig.start_cutoff")
+        C = C @ lowpass_operator(n_steps, dt, config.start_cutoff)  # S is symmetric
     L = boundary_functional(n_steps)
     K = correction_operator("hermite", n_steps)
     b = np.stack([task.start, task.target, np.zeros(n_dims), np.zeros(n_dims)], axis=1)
@@ -182,9 +131,31 @@ def offspring_problem(task: OffspringTask, config: EvolutionConfig) -> Offspring
     CT = np.swapaxes(C, 1, 2)  # (n_dims, n_steps, m)
     B = CT - K @ (L @ CT)  # Hermite-corrected: L @ B = 0, boundary values unaffected
     p_base = mean + K @ (b.T - L @ mean)  # L @ p_base = b
+    if config.component_cutoff is not None:
+        # the start p(gamma0) stays as is; the optimiser moves only along the low-pass part
+        # of the components: p = p(gamma0) + B_s (gamma - gamma0), L @ B_s = 0
+        if dt is None:
+            raise InvalidValueError("dt: needed with EvolutionConfig.component_cutoff")
+        CS = lowpass_operator(n_steps, dt, config.component_cutoff) @ CT
+        BS = CS - K @ (L @ CS)
+        p_base = p_base + np.einsum("kti,ki->tk", B - BS, gamma0)
+        B = BS
     sigma = np.array([config.sigma_position] * 3 + [config.sigma_angle], dtype=np.float64)
     sigma = np.where(fit.explained_variance_ratio > 0, sigma[:n_dims], 0.0)
     return OffspringProblem(gamma0=gamma0, sigma=sigma, B=B, p_base=p_base)
+
+
+def _peak_mean(p: NDArray[np.float64], dt: float) -> float:
+    """Peak / mean wrist speed of ``p`` (n_steps, 4) (:mod:`pcaimit.human_likeness`)."""
+    return peak_mean_speed(wrist_speed(p, dt))
+
+
+def _peak_mean_limit(task: OffspringTask, config: EvolutionConfig, dt: float) -> float | None:
+    """``config.peak_mean_tolerance`` times the parents' median peak / mean speed, or None."""
+    if config.peak_mean_tolerance is None:
+        return None
+    v = wrist_speed(task.parents, dt)
+    return config.peak_mean_tolerance * float(np.median([peak_mean_speed(x) for x in v]))
 
 
 def make_offspring(
@@ -201,12 +172,16 @@ def make_offspring(
     Returns:
         :class:`OffspringResult`; deterministic for the same inputs.
     """
+    fallback: dict[int, str] = {}
     try:
-        problem = offspring_problem(task, config)
+        if config.method == "thesis":
+            problem, fallback, _ = thesis_problem(task, config)
+        else:
+            problem = offspring_problem(task, config, dt=dt)
     except PcaimitError as exc:
         return _reject(task, f"parents degenerate: {exc}")
     free = problem.free
-    z0 = np.zeros(free.size)
+    z0 = np.zeros(free.size) if problem.z_start is None else np.array(problem.z_start)
     start = problem.cost_and_gradient(z0, arm, dt)
     if start is None:
         p0 = problem.trajectory(z0)
@@ -220,6 +195,7 @@ def make_offspring(
     f0, _, p0, q0 = start
     scale = 1.0 / max(f0, 1e-12)
     best = _Best(f0, p0, q0)
+    limit = _peak_mean_limit(task, config, dt)
     evaluations = 0
 
     def objective(zf: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
@@ -231,7 +207,7 @@ def make_offspring(
         if out is None:  # outside the reach or limits: steer back towards z = 0
             return _PENALTY * (1.0 + float(zf @ zf)), 2.0 * _PENALTY * zf
         f, grad, p, q = out
-        if f < best.cost:
+        if f < best.cost and (limit is None or _peak_mean(p, dt) <= limit):
             best.cost, best.p, best.q = f, p, q
         return f * scale, grad[free] * scale
 
@@ -257,4 +233,4 @@ def make_offspring(
         generation=task.generation,
         label=f"cs{task.index}",
     )
-    return OffspringResult(task.index, primitive, "", f0, evaluations)
+    return OffspringResult(task.index, primitive, "", f0, evaluations, fallback)

@@ -15,6 +15,7 @@ generalisation (beyond the thesis).
 | ``trajectory_distribution`` | Gaussian conditioning: posterior mean, std, covariance, samples |
 | ``gaussian_conditioning`` | validated conditions (ends, via points, tol), gains per pattern |
 | ``motion_basis`` | :class:`MotionBasis`: ``fit``, ``generate``, ``condition``, ``replan`` |
+| ``lowpass`` | low-pass smoothing of components (beyond the thesis, issue 15) |
 """
 
 from pcaimit.reconstruction.curve_fitting import linear_correction
