@@ -177,7 +177,8 @@ def test_mlflow_holds_params_metric_history_and_artifacts(runs):
     assert client.get_experiment(run.info.experiment_id).name == "pcaimit-table"
     assert client.get_experiment(run.info.experiment_id).artifact_location.startswith("file://")
     p = run.data.params
-    assert p["case"] == "table" and float(p["lam"]) == TINY.lam and p["components"] == "4"
+    assert p["case"] == "table" and float(p["lam"]) == TINY.lam
+    assert p["components"] == str(TINY.n_components)
     assert p["robot"] == Arm.default().name and "+" in p["code_version"]
     assert p["task_runner"] == "ThreadPoolTaskRunner"
     history = client.get_metric_history(first.run_id, "torque_avg")
