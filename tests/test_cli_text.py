@@ -63,12 +63,13 @@ def test_run_defaults_are_the_evolution_config():
 
     args = build_parser().parse_args(["run"])
     ev = EvolutionConfig()
-    assert (args.max_generations, args.max_iterations, args.lam, args.radius) == (
-        ev.max_generations,
-        ev.max_iterations,
-        ev.lam,
-        ev.radius,
-    )
+    assert (args.max_generations, args.lam, args.radius) == (ev.max_generations, ev.lam, ev.radius)
+    # the iterations depend on the method: left to EvolutionConfig, both named in the help
+    assert args.max_iterations is None
+    sub = _subparsers(build_parser())["run"]
+    flat = " ".join(sub.format_help().split())
+    thesis = EvolutionConfig(method="thesis").max_iterations
+    assert f"(default: {ev.max_iterations} with --method pcaimit, {thesis} with" in flat
 
 
 def test_aligned_block_pads_labels_and_wraps_values_under_their_column():

@@ -54,6 +54,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     from pcaimit.evolution import EvolutionConfig
 
     ev = EvolutionConfig()
+    thesis = EvolutionConfig(method="thesis")
     run = sub.add_parser(
         "run",
         help="the pipeline: demonstrations to a clustered database",
@@ -93,13 +94,19 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         "--dask-address", help="scheduler of an existing Dask cluster, tcp://host:8786"
     )
     run.add_argument(
+        "--method",
+        choices=["pcaimit", "thesis"],
+        default="pcaimit",
+        help="evolution: pcaimit's (human-like, measured) or Eq. 3.2-3.6 as the thesis writes them",
+    )
+    run.add_argument(
         "--max-generations", type=int, default=ev.max_generations, help="generations at most"
     )
     run.add_argument(
         "--max-iterations",
         type=int,
-        default=ev.max_iterations,
-        help="optimiser iterations per offspring",
+        help=f"optimiser iterations per offspring (default: {ev.max_iterations} with --method "
+        f"pcaimit, {thesis.max_iterations} with --method thesis)",
     )
     run.add_argument("--lam", type=float, default=ev.lam, help="ridge parameter of Eq. 2.10")
     run.add_argument("--radius", type=float, default=ev.radius, help="parent radius [m]")
