@@ -11,6 +11,9 @@
   modified DH rows (a, d, alpha): xyz = (a, -d sin(alpha), d cos(alpha)), rpy = (alpha, 0, 0).
 -->
 <robot name="panda_arm">
+  <!-- visual materials (the viewer only; Pinocchio ignores <visual>) -->
+  <material name="housing"><color rgba="0.35 0.35 0.40 1"/></material>
+  <material name="shell"><color rgba="0.90 0.90 0.92 1"/></material>
   <link name="arm_base"/>
   <link name="panda_link0"/>
   <joint name="mount" type="fixed">
@@ -25,6 +28,17 @@
       <mass value="4.97"/>
       <inertia ixx="0.0369437" ixy="0" ixz="0" iyy="0.0369437" iyz="0" izz="0.008946"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.07" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint1" type="revolute">
     <parent link="panda_link0"/>
@@ -40,6 +54,17 @@
       <mass value="0.65"/>
       <inertia ixx="0.001365" ixy="0" ixz="0" iyy="0.001365" iyz="0" izz="0.00117"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0 -0.07 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint2" type="revolute">
     <parent link="panda_link1"/>
@@ -55,6 +80,17 @@
       <mass value="3.23"/>
       <inertia ixx="0.027132" ixy="0" ixz="0" iyy="0.027132" iyz="0" izz="0.005814"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0.03 0 -0.1" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint3" type="revolute">
     <parent link="panda_link2"/>
@@ -70,6 +106,17 @@
       <mass value="3.59"/>
       <inertia ixx="0.030156" ixy="0" ixz="0" iyy="0.030156" iyz="0" izz="0.006462"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="-0.04 0.1 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint4" type="revolute">
     <parent link="panda_link3"/>
@@ -85,6 +132,17 @@
       <mass value="1.23"/>
       <inertia ixx="0.00999375" ixy="0" ixz="0" iyy="0.00999375" iyz="0" izz="0.0015375"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 -0.15" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint5" type="revolute">
     <parent link="panda_link4"/>
@@ -100,6 +158,17 @@
       <mass value="1.67"/>
       <inertia ixx="0.00243542" ixy="0" ixz="0" iyy="0.00243542" iyz="0" izz="0.0020875"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0.04 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint6" type="revolute">
     <parent link="panda_link5"/>
@@ -115,6 +184,17 @@
       <mass value="0.74"/>
       <inertia ixx="0.000912667" ixy="0" ixz="0" iyy="0.000912667" iyz="0" izz="0.000592"/>
     </inertial>
+    <!-- visual only (a sphere at the joint, one at the centre of mass); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.055"/></geometry>
+      <material name="housing"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.05" rpy="0 0 0"/>
+      <geometry><sphere radius="0.045"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="panda_joint7" type="revolute">
     <parent link="panda_link6"/>
@@ -130,6 +210,12 @@
       <mass value="0.73"/>
       <inertia ixx="0.001168" ixy="0" ixz="0" iyy="0.001168" iyz="0" izz="0.000584"/>
     </inertial>
+    <!-- visual only (a box for the hand); not used by pcaimit's kinematics or dynamics -->
+    <visual>
+      <origin xyz="0 0 0.06" rpy="0 0 0"/>
+      <geometry><box size="0.06 0.2 0.06"/></geometry>
+      <material name="shell"/>
+    </visual>
   </link>
   <joint name="flange" type="fixed">
     <parent link="panda_link7"/>
