@@ -39,6 +39,7 @@ from pcaimit.evolution import GenerationReport, Population
 from pcaimit.human_likeness import generation_summary
 from pcaimit.workspace import load_workspace
 
+from .cache_keys import locking_policy
 from .config import PipelineConfig
 from .environment import result_store
 from .progress import current_observer
@@ -71,6 +72,8 @@ class PipelineResult:
         run_id: the MLflow run, or ``None`` when not tracked.
         tracking_uri: where the MLflow run is.
         seconds: wall time per stage in [s].
+        model_uri: the registered model version of the database
+            (``models:/pcaimit-<case>/<version>``), or ``None`` when not tracked.
     """
 
     case: CaseStudyResult
@@ -80,6 +83,7 @@ class PipelineResult:
     run_id: str | None
     tracking_uri: str | None
     seconds: dict[str, float]
+    model_uri: str | None = None
 
     @property
     def n_cached(self) -> int:
@@ -113,7 +117,14 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         completed (written to a staging folder first).
     """
     observer = current_observer()
-    opts: dict[str, Any] = {"result_storage": (config.store or result_store()).resolve()}
+    store = (config.store or result_store()).resolve()
+    opts: dict[str, Any] = {
+        "result_storage": store,
+        # two runs in one folder compute each task once: the second waits for the lock
+        "cache_policy": locking_policy(store / ".locks"),
+    }
+    if config.refresh_cache:
+        opts["refresh_cache"] = True
     seconds: dict[str, float] = {}
     states: dict[str, str] = {}
     arm = config.robot.build()
@@ -129,6 +140,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             n_demos=len(files),
             task_runner=_runner_name(),
             tracking_uri=config.tracking_uri,
+            files=files,
         )
     t0 = time.perf_counter()
     try:
@@ -168,7 +180,13 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             tracker.log_start(Population(setup.primitives, (None,) * cs.n_reachable, 0))
         observer.stage("generations", config.evolution.max_generations)
         offspring_map = PrefectMap(
-            offspring_task, states, lambda t: f"offspring-{t.generation}-cs{t.index}", options=opts
+            offspring_task,
+            states,
+            lambda t: f"offspring-{t.generation}-cs{t.index}",
+            on_progress=lambda items, done: observer.offspring(
+                items[0].generation, done, len(items)
+            ),
+            options=opts,
         )
 
         demonstrations = np.stack([d.p for d in demos])
@@ -214,15 +232,18 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             if config.record:
                 from .recording import record_run
 
-                names.append(record_run(result, staging / "review.rrd", seed=config.seed).name)
+                rrd = record_run(
+                    result, staging / "review.rrd", seed=config.seed, urdf=arm.urdf_path
+                )
+                names.append(rrd.name)
         published = {name: config.outputs / name for name in names}
         outputs = replace(outputs, files={n: published[n] for n in outputs.files})
         observer.advance("outputs")
         seconds["outputs"] = time.perf_counter() - t3
-        run_id = uri = None
+        run_id = uri = model = None
         if tracker is not None:
             tracker.finish(result, outputs, published, states=states)
-            run_id, uri = tracker.run_id, tracker.tracking_uri
+            run_id, uri, model = tracker.run_id, tracker.tracking_uri, tracker.model_uri
         return PipelineResult(
             case=result,
             outputs=outputs,
@@ -231,10 +252,11 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             run_id=run_id,
             tracking_uri=uri,
             seconds=seconds,
+            model_uri=model,
         )
-    except BaseException:
+    except BaseException as exc:
         if tracker is not None:
-            tracker.fail()
+            tracker.fail(exc)
         raise
 
 

@@ -31,6 +31,7 @@ from pcaimit.errors import DatabaseFormatError, InvalidValueError, UnreachableTa
 from pcaimit.reconstruction import MotionBasis
 from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparameters
 from pcaimit.robot.arm import Arm
+from pcaimit.robot.bundled_arms import bundled_arm, bundled_arms
 from pcaimit.validation import check_array
 from pcaimit.workspace.condition_sets import distance_weighted_q_E
 from pcaimit.workspace.regions import Box, Workspace
@@ -315,14 +316,15 @@ class MotionDatabase:
 
         Args:
             path: the ``.npz`` file.
-            arm: the robot; default :meth:`Arm.default` (its joints must match the file's).
+            arm: the robot; default the bundled arm the file names, else :meth:`Arm.default`
+                (its joints must match the file's).
 
         Raises:
             DatabaseFormatError: truncated, tampered, newer-schema or inconsistent file.
         """
         path = Path(path)
         arrays, manifest = read_npz(path)
-        robot = arm if arm is not None else Arm.default()
+        robot = arm if arm is not None else _stored_arm(manifest)
         try:
             joints = list(manifest["robot"]["joints"])
             if joints != list(robot.joint_names):
@@ -374,6 +376,16 @@ class MotionDatabase:
             raise DatabaseFormatError(
                 path, field, f"inconsistent manifest or arrays ({exc!r})"
             ) from None
+
+
+def _stored_arm(manifest: Any) -> Arm:
+    """The bundled arm the database was made with (by the arm's name in the manifest),
+    else :meth:`Arm.default` (whose joints ``load`` then compares with the manifest's)."""
+    name = manifest.get("robot", {}).get("name") if isinstance(manifest, dict) else None
+    for entry in bundled_arms():
+        if bundled_arm(entry).path.stem == name:
+            return Arm.bundled(entry)
+    return Arm.default()
 
 
 def _stored_prior(

@@ -87,6 +87,8 @@ class Arm:
     Build it with :meth:`default` or :meth:`from_urdf`.
     """
 
+    _urdf_path: Path | None = None
+
     def __init__(
         self,
         model: pin.Model,
@@ -140,8 +142,14 @@ class Arm:
         """Pickle by the constructor arguments (for process pools and Dask workers)."""
         return (
             _rebuild_arm,
-            (self._model, self._frame_ids, np.array(self._rest), self._name),
+            (self._model, self._frame_ids, np.array(self._rest), self._name, self.urdf_path),
         )
+
+    @property
+    def urdf_path(self) -> Path | None:
+        """The URDF the arm was loaded from (its visual geometry draws it in a viewer), or
+        ``None`` for an arm built from a Pinocchio model."""
+        return self._urdf_path
 
     def digest(self) -> str:
         """SHA-256 (hex) of what defines the arm, a key for caching results computed with it.
@@ -235,7 +243,9 @@ class Arm:
         if pinky is not None:
             frames["pinky"] = pinky
         model, frame_ids = load_arm_model(path, joints, frames)
-        return cls(model, frame_ids, rest_posture=rest_posture, name=Path(path).stem)
+        arm = cls(model, frame_ids, rest_posture=rest_posture, name=Path(path).stem)
+        arm._urdf_path = Path(path).resolve()
+        return arm
 
     # ------------------------------------------------------------------ properties
     @property
@@ -476,7 +486,13 @@ class Arm:
 
 
 def _rebuild_arm(
-    model: pin.Model, frame_ids: dict[str, int], rest: NDArray[np.float64], name: str
+    model: pin.Model,
+    frame_ids: dict[str, int],
+    rest: NDArray[np.float64],
+    name: str,
+    urdf_path: Path | None = None,
 ) -> Arm:
     """Inverse of :meth:`Arm.__reduce__`."""
-    return Arm(model, frame_ids, rest_posture=rest, name=name)
+    arm = Arm(model, frame_ids, rest_posture=rest, name=name)
+    arm._urdf_path = urdf_path
+    return arm
