@@ -16,6 +16,7 @@ from pcaimit.evolution import EvolutionConfig
 from pcaimit.mocap import DEFAULT_MARKER_MAP, MarkerMap
 from pcaimit.retargeting import RetargetConfig
 from pcaimit.robot import Arm, bundled_arms, load_robot
+from pcaimit.robot.bundled_arms import bundled_arm
 
 __all__ = ["PipelineConfig", "RobotSpec"]
 
@@ -50,6 +51,14 @@ class RobotSpec:
     def build(self) -> Arm:
         """The :class:`Arm`."""
         return load_robot(self.file) if self.file is not None else Arm.bundled(self.name)
+
+    @property
+    def retarget_iterations(self) -> int:
+        """Retargeting iterations per frame the arm needs (the bundled arm's registry
+        entry; ``RetargetConfig``'s default for a robot JSON)."""
+        if self.file is not None:
+            return RetargetConfig().iterations
+        return bundled_arm(self.name).retarget_iterations
 
 
 @dataclass(frozen=True)

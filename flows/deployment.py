@@ -24,6 +24,7 @@ from prefect import flow
 
 from pcaimit.database import OnlineSettings
 from pcaimit.evolution import EvolutionConfig
+from pcaimit.retargeting import RetargetConfig
 from pcaimit.workspace import case_for_arm
 
 from .config import PipelineConfig, RobotSpec
@@ -64,6 +65,7 @@ def case_config(
         demos_dir=None if demos_dir is None else Path(demos_dir),
         evolution=EvolutionConfig(method=method, **changes),  # type: ignore[arg-type]
         robot=spec,
+        retargeting=RetargetConfig(iterations=spec.retarget_iterations),
         online=OnlineSettings(n_components=online_components, prior=online_prior),  # type: ignore[arg-type]
         out=Path(out),
         store=None if store is None else Path(store),

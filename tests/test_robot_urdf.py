@@ -274,7 +274,7 @@ def test_digest_identifies_the_arm(second_arm: Arm, second_arm_path: Path) -> No
     fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert fresh.stdout.strip() == digest
     # every defining part changes it
-    model, frame_ids, rest, name = arm.__reduce__()[1]
+    model, frame_ids, rest, name, _ = arm.__reduce__()[1]
     moved = rest.copy()
     moved[3] -= 0.1
     assert Arm(model, frame_ids, rest_posture=moved, name=name).digest() != digest

@@ -95,8 +95,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--retarget-iterations",
         type=int,
-        default=400,
-        help="most iterations of the Eq. A.1 minimisation per frame",
+        help="most iterations of the Eq. A.1 minimisation per frame (default: what the bundled "
+        "arm needs, hrp2 100, panda 400; 100 for a robot JSON)",
     )
     run.add_argument(
         "--marker-map",

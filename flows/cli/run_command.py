@@ -83,10 +83,9 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     }
     evolution = EvolutionConfig(method=args.method, **changes)
     online = OnlineSettings(n_components=args.online_components, prior=args.online_prior)
-    retargeting = replace(
-        RetargetConfig(), max_gap=args.max_gap, iterations=args.retarget_iterations
-    )
     robot = RobotSpec.parse(args.robot)
+    iterations = args.retarget_iterations or robot.retarget_iterations
+    retargeting = replace(RetargetConfig(), max_gap=args.max_gap, iterations=iterations)
     arm = robot.build()  # a misspelt joint or frame fails here, before any server starts
     marker_map = _marker_map(args.marker_map)
     lab_axes = None if args.lab_axes == "identity" else args.lab_axes

@@ -25,6 +25,7 @@ from pcaimit.case_study.steps import run_case
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population
 from pcaimit.retargeting import RetargetConfig
 from pcaimit.robot import Arm, bundled_arms
+from pcaimit.robot.bundled_arms import bundled_arm
 from pcaimit.workspace import case_names
 
 
@@ -58,13 +59,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--retarget-iterations",
         type=int,
-        default=RetargetConfig().iterations,
-        help="most iterations of the Eq. A.1 minimisation per frame",
+        help="most iterations of the Eq. A.1 minimisation per frame (default: the arm's)",
     )
     args = parser.parse_args(argv)
     config = EvolutionConfig(method=args.method, max_generations=args.max_generations)
     arm = Arm.bundled(args.robot)
-    retargeting = RetargetConfig(iterations=args.retarget_iterations)
+    retargeting = RetargetConfig(
+        iterations=args.retarget_iterations or bundled_arm(args.robot).retarget_iterations
+    )
     results = []
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)

@@ -35,9 +35,8 @@ class RetargetConfig:
             :mod:`pcaimit.retargeting.scaled_model`).
         n_steps: samples of the common grid (Eq. 3.1), >= 3.
         duration: duration of the common grid in [s]; None keeps the recording's own.
-        iterations: most Levenberg-Marquardt iterations per frame, >= 1 (400: the
-            Panda-like arm's longer segments need up to ~300 on the bundled table demos;
-            the HRP-2-like arm converges well before 100, with the same results).
+        iterations: most Levenberg-Marquardt iterations per frame, >= 1 (a bundled arm
+            names what it needs: ``pcaimit.robot.bundled_arms``, ``retarget_iterations``).
         tolerance: convergence threshold on the step, max-norm in [rad], > 0.
         cost_tolerance: also converged when a step lowers ``f`` (Eq. A.1) by less than
             this fraction, in [0, 1).
@@ -53,7 +52,7 @@ class RetargetConfig:
     scale_hand_width: bool = True
     n_steps: int = 201
     duration: float | None = 4.0
-    iterations: int = 400
+    iterations: int = 100
     tolerance: float = 1e-6
     cost_tolerance: float = 1e-6
     base_from_lab: tuple[tuple[float, float, float], ...] | None = None

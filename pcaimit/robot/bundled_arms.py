@@ -34,6 +34,11 @@ class BundledArm:
         joints: the 7 arm joints, shoulder to wrist.
         rest_posture: the common start posture, shape ``(7,)`` in [rad].
         description: one line for listings.
+        retarget_iterations: iterations per frame the retargeting of the bundled
+            demonstrations needs (``RetargetConfig.iterations``): the Panda-like arm's longer
+            segments need up to ~300 where the HRP-2-like arm converges within 100 (with
+            400 its results are the same; a larger default would also let a badly aligned
+            recording converge to a poor fit instead of failing with advice).
     """
 
     name: str
@@ -41,6 +46,7 @@ class BundledArm:
     joints: tuple[str, ...]
     rest_posture: tuple[float, ...]
     description: str
+    retarget_iterations: int = 100
 
     @property
     def path(self) -> Path:
@@ -76,6 +82,7 @@ BUNDLED_ARMS: tuple[BundledArm, ...] = (
         # (-0.47 rad, where the two 0.0825 m elbow offsets line up), hand along the forearm
         rest_posture=(0.0, float(np.pi / 2), float(np.pi / 2), -0.9, 0.0, 2.9, 0.0),
         description="7-DOF arm modelled on the Franka Emika Panda, hanging like a right arm",
+        retarget_iterations=400,
     ),
 )
 
