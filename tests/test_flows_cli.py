@@ -357,3 +357,21 @@ def test_run_with_the_panda_arm_uses_the_table_case_placed_for_it(workdir, capsy
         workdir / "runs" / "table_panda" / "database.npz", Arm.bundled("panda")
     )
     assert db.arm.name == Arm.bundled("panda").name and len(db.clusters) > 0
+
+
+def test_an_infeasible_motion_is_reported_in_words_with_exit_status_1(workdir, capsys, database):
+    rc = main(
+        ["generate", "--db", str(database), "--target", "0.3", "-0.15", "-0.25", "--q-e", "2.5"]
+    )
+    out = capsys.readouterr().out
+    assert rc == 1, out
+    assert "NOT FEASIBLE, torque cost not computed" in out
+    assert "frames (t = " in out and "beyond the arm's reach or joint limits" in out
+    assert "--q-e given may be out of reach" in out
+
+
+def test_outside_the_workspace_names_the_flag(workdir, capsys, database):
+    line = one_error_line(
+        capsys, ["generate", "--db", str(database), "--target", "0.9", "0.9", "0.9"]
+    )
+    assert "pass --nearest to use the nearest region" in line and "nearest=True" not in line

@@ -7,7 +7,10 @@ import argparse
 
 from .parser import UsageError
 
-__all__ = ["generate_command"]
+__all__ = ["EXIT_INFEASIBLE", "generate_command"]
+
+#: Exit status of a motion that was generated (and written) but is not feasible.
+EXIT_INFEASIBLE = 1
 
 
 def generate_command(args: argparse.Namespace) -> int:
@@ -41,15 +44,30 @@ def generate_command(args: argparse.Namespace) -> int:
             change_at=args.change_at,
         )
     end = motion.p[-1]
-    n_bad = len(motion.unreachable_frames)
+    cost = (
+        "not computed"
+        if motion.torque_cost != motion.torque_cost
+        else (f"{motion.torque_cost:.3f} N^2 m^2 s")
+    )
     print(
         f"motion to ({end[0]:.3f}, {end[1]:.3f}, {end[2]:.3f}) m, q_E {end[3]:.3f} rad: region "
         f"{motion.region}{' (nearest)' if motion.outside_workspace else ''}, "
-        f"{'feasible' if motion.feasible else f'{n_bad} frames unreachable'}"
-        f", torque cost {motion.torque_cost:.3f} N^2 m^2 s, {len(motion.t)} steps of "
-        f"{db.dt:g} s"
+        f"{'feasible' if motion.feasible else 'NOT FEASIBLE'}, torque cost {cost}, "
+        f"{len(motion.t)} steps of {db.dt:g} s"
     )
+    if not motion.feasible:
+        bad = motion.unreachable_frames
+        print(
+            f"  {len(bad)} of {len(motion.t)} frames (t = {motion.t[bad[0]]:.2f}-"
+            f"{motion.t[bad[-1]]:.2f} s) are beyond the arm's reach or joint limits; their "
+            "joint angles are NaN in the CSV and the arm stops in the recording"
+            + (
+                "; the --q-e given may be out of reach here, try without it"
+                if args.q_e is not None
+                else ""
+            )
+        )
     for flag, path in (("csv", args.csv), ("rrd", args.rrd)):
         if path is not None:
             print(f"  {flag}: {path}" + (f"  (view: rerun {path})" if flag == "rrd" else ""))
-    return 0
+    return 0 if motion.feasible else EXIT_INFEASIBLE

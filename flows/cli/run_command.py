@@ -41,7 +41,11 @@ def _marker_map(path: Path | None) -> Any:
 
 
 #: Python settings named in library messages -> the flag that sets them.
-FLAG_OF = {"max_gap": "--max-gap", "RetargetConfig.iterations": "--retarget-iterations"}
+FLAG_OF = {
+    "max_gap": "--max-gap",
+    "RetargetConfig.iterations": "--retarget-iterations",
+    "nearest=True": "--nearest",
+}
 
 
 def flag_names(text: str) -> str:
