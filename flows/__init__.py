@@ -13,7 +13,7 @@
 | ``tracking_context`` | MLflow context tags, the demonstrations as a dataset, timestamps |
 | ``served_model`` | the database as an MLflow pyfunc model (served with ``mlflow models serve``) |
 | ``recording`` | Rerun: the review recording of a run and of a single generated motion |
-| ``deployment`` | the flow of the Prefect deployments (``prefect.yaml``) |
+| ``deployment`` | the flow of the Prefect deployments (``flows/prefect.yaml``) |
 | ``cli`` | the ``pcaimit`` command (``run``, ``generate``, ``compare``) |
 
 Nothing here is imported by :mod:`pcaimit`; importing :mod:`pcaimit_flows` itself imports

@@ -3,7 +3,7 @@
 :func:`pipeline` takes a :class:`~pcaimit_flows.config.PipelineConfig`, which a deployment
 cannot store; :func:`case_flow` takes JSON parameters (the case, the folders, the
 evolution's main settings), builds the configuration and runs :func:`pipeline` as its
-subflow. ``prefect.yaml`` at the top of the repository declares the deployments
+subflow. ``flows/prefect.yaml`` declares the deployments
 ``pcaimit-case/table`` and ``pcaimit-case/shelf`` for a ``process`` work pool ``pcaimit``::
 
     prefect work-pool create pcaimit --type process

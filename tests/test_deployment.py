@@ -34,7 +34,7 @@ def _prefect(args: list[str], cwd: Path, env: dict[str, str], timeout: int = 300
 
 
 def test_a_deployment_run_is_executed_by_a_process_worker(tmp_path):
-    shutil.copy(REPO / "prefect.yaml", tmp_path / "prefect.yaml")
+    shutil.copy(REPO / "flows" / "prefect.yaml", tmp_path / "deployments.yaml")
     demos = tmp_path / "demos"
     demos.mkdir()
     for f in sorted(bundled_demo_folder("table").glob("*.c3d"))[:5]:
@@ -45,7 +45,9 @@ def test_a_deployment_run_is_executed_by_a_process_worker(tmp_path):
         env["PREFECT_CLI_PROMPT"] = "false"
         env["PWD"] = str(tmp_path)  # prefect.yaml: the working directory is {{ $PWD }}
         _prefect(["work-pool", "create", "pcaimit", "--type", "process"], tmp_path, env)
-        out = _prefect(["--no-prompt", "deploy", "--all"], tmp_path, env)
+        out = _prefect(
+            ["--no-prompt", "deploy", "--prefect-file", "deployments.yaml", "--all"], tmp_path, env
+        )
         assert "pcaimit-case/table" in out and "pcaimit-case/shelf" in out
         params = ["max_generations=1", "max_iterations=2", "demos_dir=demos", "n_check=5"]
         params += ["record=false", f"tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}"]

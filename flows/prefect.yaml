@@ -1,6 +1,7 @@
 # Prefect deployments of the two case studies (docs/tracking-and-replay.md):
 #   prefect work-pool create pcaimit --type process
-#   prefect deploy --all                       # from this folder
+#   prefect deploy --prefect-file flows/prefect.yaml --all   # from the repository root
+#   (with a wheel install: the file is pcaimit_flows/prefect.yaml in site-packages, or a copy)
 #   prefect worker start --pool pcaimit        # another shell; runs what is scheduled
 #   prefect deployment run pcaimit-case/table  # or pcaimit-case/shelf; -p max_generations=3
 # The flow is imported from the installed package (pip install '.[pipeline]'); the worker
