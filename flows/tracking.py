@@ -239,7 +239,7 @@ class RunTracker:
             },
             **{
                 f"demonstrations_{k}": v
-                for k, v in result.demonstrations_human_likeness().to_dict().items()
+                for k, v in outputs.report["demonstrations_human_likeness"].items()
                 if k != "n" and v == v
             },
             "tasks_cached": sum(s == "Cached" for s in states.values()),

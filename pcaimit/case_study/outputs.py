@@ -8,6 +8,7 @@ tracking) never read back the files they just wrote.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from pcaimit.figures import (
     plot_torque_curve,
     save_figure,
 )
+from pcaimit.human_likeness import HumanLikenessSummary
 from pcaimit.human_likeness_figure import human_likeness_figure
 
 __all__ = ["CaseOutputs", "case_report", "write_case_outputs"]
@@ -61,11 +63,20 @@ def _snapshots(result: CaseStudyResult) -> list[tuple[int, NDArray[np.float64], 
     return out
 
 
-def case_report(result: CaseStudyResult, check: OnlineCheck) -> dict[str, Any]:
+def case_report(
+    result: CaseStudyResult,
+    check: OnlineCheck,
+    *,
+    per_generation: Sequence[HumanLikenessSummary] | None = None,
+    demonstrations: HumanLikenessSummary | None = None,
+) -> dict[str, Any]:
     """The content of ``report.json``: per-generation numbers (torque, counts, the
     human-likeness medians of the generation's offspring), stop reason, stage times, the
     demonstrations' human-likeness and the online check (JSON types only)."""
-    per_generation = result.human_likeness_per_generation()
+    if per_generation is None:
+        per_generation = result.human_likeness_per_generation()
+    if demonstrations is None:
+        demonstrations = result.demonstrations_human_likeness()
     return {
         "case": result.case,
         "method": result.database.metadata.get("config", {}).get("method"),
@@ -77,7 +88,7 @@ def case_report(result: CaseStudyResult, check: OnlineCheck) -> dict[str, Any]:
             | {"n_rejected": len(r.rejected), "human_likeness": h.to_dict()}
             for r, h in zip(result.evolution.reports, per_generation, strict=True)
         ],
-        "demonstrations_human_likeness": result.demonstrations_human_likeness().to_dict(),
+        "demonstrations_human_likeness": demonstrations.to_dict(),
         "seconds": result.seconds,
         "online_check": asdict(check),
     }
@@ -119,10 +130,12 @@ def write_case_outputs(
     }
     written.append(plot_torque_curve(curves, out_dir / "fig4_3_torque.png"))
     check = online_check(result, n=n_check)
+    per_generation = result.human_likeness_per_generation()
+    demonstrations = result.demonstrations_human_likeness()
     figure = human_likeness_figure(
         {result.case: result.torque_curve},
-        {result.case: result.human_likeness_per_generation()},
-        demonstrations={result.case: result.demonstrations_human_likeness()},
+        {result.case: per_generation},
+        demonstrations={result.case: demonstrations},
         online={result.case: check.human_likeness},
     )
     written.append(save_figure(figure, out_dir / "fig4_3_human_likeness.png"))
@@ -144,7 +157,9 @@ def write_case_outputs(
     written.append(
         plot_generated_motions(motions, result.workspace, out_dir / "fig4_generated.png")
     )
-    report = case_report(result, check)
+    report = case_report(
+        result, check, per_generation=per_generation, demonstrations=demonstrations
+    )
     path = out_dir / "report.json"
     atomic_write_bytes(path, json.dumps(report, indent=2).encode())
     written.append(path)
