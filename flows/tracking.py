@@ -192,7 +192,7 @@ class RunTracker:
         self, report: GenerationReport, human_likeness: HumanLikenessSummary | None = None
     ) -> None:
         """``torque_avg`` (Fig. 4.3), ``n_primitives``, ``offspring_accepted``, ``coverage``,
-        ``offspring_tried``, ``waiting``, ``n_fallback`` and, when the generation kept
+        ``offspring_tried``, ``waiting``, ``deferred``, ``n_fallback`` and, when the generation kept
         offspring, their human-likeness medians (``sparc_median``, ``log_jerk_median``,
         ``speed_peaks_median``, ``peak_mean_speed_median``, ...), at step = generation."""
         values = {
@@ -202,6 +202,7 @@ class RunTracker:
             "offspring_tried": report.tried,
             "coverage": report.coverage,
             "waiting": report.waiting,
+            "deferred": report.deferred,
             "n_fallback": report.n_fallback,
         }
         if human_likeness is not None and human_likeness.n > 0:

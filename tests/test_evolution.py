@@ -115,10 +115,10 @@ def test_coverage_grows_and_average_cost_falls(result):
     coverage = [r.coverage for r in result.reports]
     assert coverage[0] > 0.0
     assert all(b >= a for a, b in itertools.pairwise(coverage))
-    [r.torque_avg for r in result.reports]
-    # once every set is covered the database average can only fall (survivors are cheaper)
-    full = [r for r in result.reports if r.coverage == 1.0]
-    assert all(b.torque_avg <= a.torque_avg for a, b in itertools.pairwise(full))
+    # EvolutionConfig.average_never_rises (the default): the database average of Fig. 4.3
+    # never rises, from the demonstrations' on (tests/test_evolution_average.py)
+    curve = [result.history[0].average_cost] + [r.torque_avg for r in result.reports]
+    assert all(b <= a for a, b in itertools.pairwise(curve)), curve
     for r in result.reports:
         assert r.tried == r.accepted + len(r.rejected)
         assert r.n_primitives == 7 + round(r.coverage * 5)

@@ -121,7 +121,11 @@ def test_conditions_are_met_exactly_and_std_vanishes_there(basis, demos):
         np.abs(y[150] - goal).max(),
     ]
     assert max(errors) <= 1e-9
-    assert dist.std[[0, -1, 150]].max() < 1e-7 * dist.std.max()
+    # ~0: the posterior variance there is a difference of O(1) terms, so it is exact only to
+    # rounding (std / max std measured 1e-8 to 1.5e-7, i.e. variance ratios below 1e-13,
+    # depending on the BLAS); 1e-6 keeps the variance ratio below 1e-12
+    assert dist.std[[0, -1, 150]].max() < 1e-6 * dist.std.max()
+    assert dist.std[[1, -2, 148]].min() > 1e-3 * dist.std.max()  # ~0 only where conditioned
     # can fail: a tolerance lets the mean miss the same conditions by much more than 1e-9
     loose = basis.condition(start, goal, sv, gv, via=[(via_t, via_p, via_v)], tol=1e-3)
     assert np.abs(loose.mean[0] - start).max() > 1e-6

@@ -67,6 +67,7 @@ class Bars:
             _escape(
                 f"[{self.case}] generation {report.generation}: tried {report.tried}, accepted "
                 f"{report.accepted}, waiting {report.waiting}, coverage {report.coverage:.0%}, "
+                f"{f'deferred {report.deferred}, ' if report.deferred else ''}"
                 f"torque_avg {report.torque_avg:.2f}{' (cached)' if cached else ''}"
             ),
             highlight=False,

@@ -34,6 +34,7 @@ def _progress(case: str) -> Callable[[GenerationReport, Population], None]:
         print(
             f"[{case}] generation {rep.generation}: tried {rep.tried}, "
             f"accepted {rep.accepted}, waiting {rep.waiting}, coverage {rep.coverage:.0%}, "
+            f"{f'deferred {rep.deferred}, ' if rep.deferred else ''}"
             f"torque_avg {rep.torque_avg:.2f}",
             flush=True,
         )

@@ -21,6 +21,7 @@ _DEFAULTS: dict[str, tuple[Any, Any]] = {
     "component_cutoff": (0.5, None),
     "start_cutoff": (2.0, None),
     "peak_mean_tolerance": (1.05, None),
+    "average_never_rises": (True, False),
 }
 
 #: Fields whose ``None`` means "off"; their "take the method's default" marker is "default".
@@ -63,6 +64,15 @@ class EvolutionConfig:
             scipy's default of 20 an offspring took ~70 evaluations for a 12 % cost
             reduction, with 4 it takes ~13 for 9 % (shelf case, first generation).
         stop_when_worse: stop when the average torque cost rises (Section 3.2.5).
+        average_never_rises: survivor selection keeps the database's average torque cost
+            (Fig. 4.3) from rising: a generation admits the offspring of condition sets
+            that were empty cheapest first, as long as the average stays at or below the
+            previous generation's; the others are deferred to the next generation, when the
+            incumbents' improvements make room (:func:`pcaimit.evolution.select_survivors`).
+            A generation that would otherwise accept nothing admits them all: spreading
+            over the workspace comes first. pcaimit ``True``, thesis ``False``. Without it
+            the shelf case's average rose in generation 8 (58.581 -> 58.588), when three
+            far sets were filled at 62.8 on average.
         component_cutoff: the optimiser moves the offspring only along the low-pass part
             of the components (:mod:`pcaimit.reconstruction.lowpass`, gain 1/2 at this
             frequency in [Hz]); ``None`` to use them as they are (pcaimit 0.5 Hz, thesis
@@ -93,6 +103,7 @@ class EvolutionConfig:
     component_cutoff: float | None = "default"  # type: ignore[assignment]
     start_cutoff: float | None = "default"  # type: ignore[assignment]
     peak_mean_tolerance: float | None = "default"  # type: ignore[assignment]
+    average_never_rises: bool = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -113,6 +124,10 @@ class EvolutionConfig:
                 object.__setattr__(self, name, value)
             else:
                 object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+        if not isinstance(self.average_never_rises, bool):
+            raise InvalidValueError(
+                f"average_never_rises: expected True or False, got {self.average_never_rises!r}"
+            )
         if not self.radius > 0:
             raise InvalidValueError(f"radius: expected > 0 m, got {self.radius!r}")
         if self.min_parents < 2:

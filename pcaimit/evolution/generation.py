@@ -69,6 +69,9 @@ class GenerationReport:
         n_fallback: feasible offspring for which Eq. 3.2 could not meet the boundary
             conditions within Eq. 3.6 in some dimension (``method="thesis"``; see
             :mod:`pcaimit.evolution.thesis_offspring`).
+        deferred: offspring of empty condition sets left out because they would have
+            raised the database average (:attr:`EvolutionConfig.average_never_rises`);
+            they are also in ``rejected``.
     """
 
     generation: int
@@ -81,6 +84,7 @@ class GenerationReport:
     coverage: float
     n_primitives: int
     n_fallback: int = 0
+    deferred: int = 0
 
 
 class OffspringPlan(NamedTuple):
@@ -175,6 +179,7 @@ def select_survivors(
     results: Iterable[OffspringResult],
     *,
     waiting: int = 0,
+    average_never_rises: bool = False,
 ) -> GenerationOutcome:
     """Survivor selection (Section 3.2.4) and the generation's report.
 
@@ -182,11 +187,21 @@ def select_survivors(
     demonstrations are never touched. Results are matched to tasks by condition-set index,
     so their order does not matter.
 
+    With ``average_never_rises`` the improvements of incumbents are kept first, then the
+    offspring of empty slots are admitted cheapest first (ties by condition-set index) as
+    long as the database average (:attr:`Population.average_cost`) stays at or below the
+    one at the start of the generation; the rest are deferred (reported in ``rejected``
+    and counted in :attr:`GenerationReport.deferred`) and computed again in the next
+    generation. A generation that would then accept nothing admits all of them, so that
+    the database still spreads.
+
     Args:
         population: the database at the start of the generation.
         tasks: the generation's tasks (:func:`offspring_tasks`).
         results: one :class:`OffspringResult` per task, in any order.
         waiting: condition sets that had too few parents (for the report).
+        average_never_rises: keep the database average from rising (see above;
+            :attr:`EvolutionConfig.average_never_rises`).
     """
     by_index: dict[int, OffspringResult] = {r.index: r for r in results}
     missing = [t.index for t in tasks if t.index not in by_index]
@@ -196,6 +211,7 @@ def select_survivors(
     accepted = 0
     rejected: dict[int, str] = {}
     costs: dict[int, float] = {}
+    newcomers: list[tuple[float, int, Primitive]] = []
     for task in tasks:
         res = by_index[task.index]
         incumbent = slots[task.index]
@@ -207,9 +223,31 @@ def select_survivors(
             rejected[task.index] = (
                 f"not cheaper: {res.primitive.cost:.6g} >= incumbent {incumbent.cost:.6g}"
             )
+        elif incumbent is None and average_never_rises:
+            newcomers.append((res.primitive.cost, task.index, res.primitive))
         else:
             slots[task.index] = res.primitive
             accepted += 1
+    newcomers.sort(key=lambda c: c[:2])
+    n_in = 0
+    ceiling = population.average_cost
+    while n_in < len(newcomers):
+        trial = list(slots)
+        for _, index, prim in newcomers[: n_in + 1]:
+            trial[index] = prim
+        if population.with_slots(tuple(trial), population.generation).average_cost > ceiling:
+            break
+        n_in += 1
+    if accepted == 0 and n_in == 0:
+        n_in = len(newcomers)  # nothing else would change: spreading comes first
+    for _, index, prim in newcomers[:n_in]:
+        slots[index] = prim
+    for cost, index, _ in newcomers[n_in:]:
+        rejected[index] = (
+            f"deferred: {cost:.6g} would raise the database average above {ceiling:.6g}"
+        )
+    accepted += n_in
+    deferred = len(newcomers) - n_in
     new = population.with_slots(tuple(slots), population.generation + 1)
     report = GenerationReport(
         generation=new.generation,
@@ -222,6 +260,7 @@ def select_survivors(
         coverage=new.coverage,
         n_primitives=len(new.primitives),
         n_fallback=sum(bool(by_index[t.index].fallback) for t in tasks if t.index in costs),
+        deferred=deferred,
     )
     return GenerationOutcome(new, report)
 
@@ -254,7 +293,13 @@ def evolve_generation(
     tasks, waiting = offspring_tasks(population, condition_sets, config, arm, start)
     work = partial(make_offspring, config=config, arm=arm, dt=dt)
     mapper: Any = map if map_fn is None else map_fn
-    return select_survivors(population, tasks, list(mapper(work, tasks)), waiting=waiting)
+    return select_survivors(
+        population,
+        tasks,
+        list(mapper(work, tasks)),
+        waiting=waiting,
+        average_never_rises=config.average_never_rises,
+    )
 
 
 def offspring_average_rose(
@@ -302,7 +347,7 @@ def termination_reason(reports: Sequence[GenerationReport], config: EvolutionCon
         if last.generation >= config.max_generations:
             return f"generation cap ({config.max_generations})"
         return None
-    spreading = len(reports) < 2 or last.coverage > reports[-2].coverage
+    spreading = len(reports) < 2 or last.coverage > reports[-2].coverage or last.deferred > 0
     rose = offspring_average_rose(reports[-2], last) if not spreading else None
     if config.stop_when_worse and rose is not None:
         return (
@@ -338,7 +383,9 @@ def evolve(
     (:func:`offspring_average_rose`), and only once a generation fills no new condition
     set: while the database still spreads, the offspring of a set are re-optimised from a
     changing parent set and their average moves by a few 0.01 % either way (measured), which
-    stopped the shelf case at 57 % coverage. The generation that fails the test is kept
+    stopped the shelf case at 57 % coverage. A generation whose offspring of empty sets
+    were deferred (:attr:`EvolutionConfig.average_never_rises`) counts as spreading. The
+    generation that fails the test is kept
     (its accepted offspring are improvements) and the loop stops. It also stops when a
     generation changes nothing, and after ``config.max_generations``.
 
