@@ -16,6 +16,7 @@ recording.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -256,38 +257,70 @@ def joint_quaternions(joints: Sequence[UrdfJoint], q: NDArray[np.float64]) -> ND
         :meth:`rerun.urdf.UrdfJoint.compute_transform` gives one value at a time).
     """
     q = np.asarray(q, dtype=np.float64)
-    n_joints = q.shape[1]
-    axes = np.array([j.axis for j in joints], dtype=np.float64).reshape(n_joints, 3)
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    # URDF rpy: fixed-axis roll, pitch, yaw = extrinsic x-y-z
-    rpy = np.array([j.origin_rpy for j in joints], dtype=np.float64).reshape(n_joints, 3)
-    origin = Rotation.from_euler("xyz", rpy)
-    half_turn = Rotation.from_quat(np.hstack([axes, np.zeros((n_joints, 1))]))
-    q0 = origin.as_quat(canonical=False)
-    q1 = (origin * half_turn).as_quat(canonical=False)
+    q0, q1 = _joint_quaternion_pair(
+        tuple(tuple(float(v) for v in j.axis) for j in joints),
+        tuple(tuple(float(v) for v in j.origin_rpy) for j in joints),
+    )
     half = 0.5 * q
     return np.cos(half)[..., None] * q0 + np.sin(half)[..., None] * q1
+
+
+@lru_cache(maxsize=64)
+def _joint_quaternion_pair(
+    axes: tuple[tuple[float, ...], ...], rpy: tuple[tuple[float, ...], ...]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``Q0`` and ``Q1`` of :func:`joint_quaternions` for joints with these axes and origin
+    angles, shape ``(n_joints, 4)`` each (cached: an arm's are the same for every motion)."""
+    n_joints = len(axes)
+    unit = np.array(axes, dtype=np.float64).reshape(n_joints, 3)
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    # URDF rpy: fixed-axis roll, pitch, yaw = extrinsic x-y-z
+    origin = Rotation.from_euler("xyz", np.array(rpy, dtype=np.float64).reshape(n_joints, 3))
+    half_turn = Rotation.from_quat(np.hstack([unit, np.zeros((n_joints, 1))]))
+    q0 = origin.as_quat(canonical=False)
+    q1 = (origin * half_turn).as_quat(canonical=False)
+    q0.setflags(write=False)
+    q1.setflags(write=False)
+    return q0, q1
 
 
 def joint_transform_columns(joint: UrdfJoint, quaternions: NDArray[np.float64], prefix: str) -> Any:
     """The :class:`rerun.Transform3D` columns of one joint over a trajectory, for
     :func:`rerun.send_columns`.
 
+    Every row carries the whole transform (translation, quaternion, parent and child
+    frame), so that each time point stands on its own in the viewer. Only the quaternions
+    change from one motion to the next: the other three columns are built once per joint,
+    frame prefix and number of steps (:func:`_constant_joint_columns`) and reused.
     :meth:`rerun.urdf.UrdfJoint.compute_transform_columns` gives the same transforms but
-    builds them from Python lists: 0.75 ms per joint and 201 steps, against 0.2 ms here
-    (``benchmarks/bench_recording.py``).
+    builds them from Python lists: 0.75 ms per joint and 201 steps; building all four
+    columns here took 134 us, the quaternion alone 20 us (``benchmarks/bench_recording.py``).
 
     Args:
         joint: a revolute joint of the arm's URDF.
         quaternions: its rotations ``(x, y, z, w)``, shape ``(n_steps, 4)``.
         prefix: the frame prefix the URDF was loaded with.
     """
-    n = len(quaternions)
+    constant = _constant_joint_columns(
+        tuple(float(v) for v in joint.origin_xyz),
+        prefix + joint.parent_link,
+        prefix + joint.child_link,
+        len(quaternions),
+    )
+    return rr.ComponentColumnList([*constant, *rr.Transform3D.columns(quaternion=quaternions)])
+
+
+@lru_cache(maxsize=512)
+def _constant_joint_columns(
+    origin_xyz: tuple[float, ...], parent_frame: str, child_frame: str, n_steps: int
+) -> Any:
+    """The translation, parent-frame and child-frame columns of a joint's transform over
+    ``n_steps`` rows (the same on every row); cached, as they are the same for every motion
+    of an arm."""
     return rr.Transform3D.columns(
-        translation=np.tile(np.asarray(joint.origin_xyz, dtype=np.float64), (n, 1)),
-        quaternion=quaternions,
-        parent_frame=[prefix + joint.parent_link] * n,
-        child_frame=[prefix + joint.child_link] * n,
+        translation=np.tile(np.asarray(origin_xyz, dtype=np.float64), (n_steps, 1)),
+        parent_frame=[parent_frame] * n_steps,
+        child_frame=[child_frame] * n_steps,
     )
 
 
