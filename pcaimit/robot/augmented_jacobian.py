@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcaimit.errors import UnreachableTargetError
+from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 from pcaimit.robot.elbow_elevation import elbow_elevation_gradient
 from pcaimit.robot.kinematics import ChainGeometry, ChainPose
 
@@ -102,12 +103,18 @@ def jacobian_at_pose(
     return out
 
 
-def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.float64]:
+def inverse_augmented_jacobian(
+    arm: Arm, q: NDArray[np.float64], *, implementation: Backend | None = None
+) -> NDArray[np.float64]:
     """``dq/dp`` along a trajectory with the wrist joints held, shape ``(n_steps, 7, 4)``.
 
     Args:
         arm: the arm.
         q: joint trajectory, shape ``(n_steps, 7)`` in [rad].
+        implementation: ``"numba"`` (the compiled kernel of :mod:`pcaimit.robot.ik_kernels`,
+            for a shoulder not carried by a joint; otherwise, and near a vertical
+            shoulder-wrist line, the numpy path) or ``"numpy"``; default
+            :func:`pcaimit.robot.compiled_kernels.backend`.
 
     Returns:
         rows of the first four joints ``(dp/dq[:4])^-1``, rows of the wrist joints zero.
@@ -116,12 +123,34 @@ def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.f
         UnreachableTargetError: ``dp/dq[:4]`` is singular at some frame (straight arm),
             listing the singular frames.
     """
+    geo = arm.geometry
+    module = kernels() if (implementation or backend()) == "numba" else None
+    if module is not None and geo.parents["shoulder"] < 0 and q.ndim == 2:
+        jinv, ratio, regular = module.inverse_augmented_jacobian_kernel(
+            np.array(q, dtype=np.float64, order="C"),
+            geo.axes,
+            geo.origins,
+            geo.points["elbow"],
+            geo.points["wrist"],
+            geo.parents["elbow"],
+            geo.parents["wrist"],
+        )
+        if regular:
+            _check_singular(ratio)
+            return jinv
     J = augmented_jacobian(arm, q)[..., :4]  # (n_steps, 4, 4)
     # |det| relative to the product of the column norms (1 for orthogonal columns): a cheap
     # singularity test (an SVD per frame costs as much as the rest of the Jacobian)
     det = np.abs(np.linalg.det(J))
     scale = np.prod(np.linalg.norm(J, axis=-2), axis=-1)
-    ratio = det / np.maximum(scale, np.finfo(float).tiny)
+    _check_singular(det / np.maximum(scale, np.finfo(float).tiny))
+    out = np.zeros((*q.shape[:-1], q.shape[-1], 4))
+    out[..., :4, :] = np.linalg.inv(J)
+    return out
+
+
+def _check_singular(ratio: NDArray[np.float64]) -> None:
+    """Raise where ``|det J| / prod(column norms)`` is below 1e-10 or not finite."""
     bad = ~np.isfinite(ratio) | (ratio < 1e-10)
     if bad.any():
         frames = [int(i) for i in np.flatnonzero(bad)]
@@ -135,6 +164,3 @@ def inverse_augmented_jacobian(arm: Arm, q: NDArray[np.float64]) -> NDArray[np.f
             n_targets=bad.size,
             source="augmented Jacobian",
         )
-    out = np.zeros((*q.shape[:-1], q.shape[-1], 4))
-    out[..., :4, :] = np.linalg.inv(J)
-    return out

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from pcaimit.errors import InvalidValueError
 from pcaimit.robot import paden_kahan as pk
+from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 from pcaimit.robot.elbow_elevation import STRAIGHT_TOL, VERTICAL_TOL
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import axis_angle_matrix
@@ -245,18 +246,78 @@ class GeometricIK:
         q_ref: NDArray[np.float64],
         *,
         continuous: bool,
+        implementation: Backend | None = None,
     ) -> IKSolution:
-        """Closed-form IK of augmented positions, vectorised (see the module docstring).
+        """Closed-form IK of augmented positions (see the module docstring).
 
         Args:
             p: ``(x, y, z, q_E)`` in [m] and [rad], shape ``(n_batch, n_steps, 4)``.
             q_ref: reference posture in [rad], shape ``(7,)`` (first frame, then
                 continuity) or ``(n_batch, n_steps, 7)`` (per frame, no continuity).
             continuous: follow the shoulder branch along ``n_steps``.
+            implementation: ``"numba"`` (the compiled kernel of
+                :mod:`pcaimit.robot.ik_kernels`) or ``"numpy"`` (vectorised); default
+                :func:`pcaimit.robot.compiled_kernels.backend`.
 
         Returns:
             :class:`IKSolution` with arrays of shape ``(n_batch, n_steps, ...)``.
         """
+        if (implementation or backend()) == "numba":
+            return self._solve_compiled(p, q_ref, continuous)
+        return self._solve_numpy(p, q_ref, continuous)
+
+    def _solve_compiled(
+        self, p: NDArray[np.float64], q_ref: NDArray[np.float64], continuous: bool
+    ) -> IKSolution:
+        """:meth:`solve` by the compiled kernel (numba must be importable)."""
+        module = kernels()
+        if module is None:
+            raise InvalidValueError("implementation='numba': numba is not installed")
+        n_batch, n_steps = p.shape[:2]
+        per_frame = q_ref.ndim == 3
+        # fresh writable C arrays: one compiled signature (numba types read-only apart)
+        q, code, joint, value = module.geometric_ik(
+            np.array(p, dtype=np.float64, order="C").reshape(-1, 4),
+            np.array(q_ref, dtype=np.float64, order="C").reshape(-1, 7),
+            n_batch,
+            n_steps,
+            continuous,
+            per_frame,
+            self.axes,
+            self.elbow,
+            self.wrist_offset,
+            self.x_perp,
+            self.lower,
+            self.upper,
+            self.wrist_angles,
+            self.k,
+            self.c,
+            self.phi,
+            self.reach.r_min,
+            self.reach.r_max,
+            self.bend_sign,
+            self._straight_tol,
+            LIMIT_TOL,
+        )
+        shape = (n_batch, n_steps)
+        code = code.reshape(shape)
+        return IKSolution(
+            q=q.reshape(n_batch, n_steps, 7),
+            ok=code == OK,
+            code=code,
+            joint=joint.reshape(shape),
+            value=value.reshape(shape),
+        )
+
+    @property
+    def _straight_tol(self) -> float:
+        """Below this ``|d|`` [m] the arm counts as straight (``STRAIGHT_TOL * |elbow|``)."""
+        return STRAIGHT_TOL * float(np.linalg.norm(self.elbow))
+
+    def _solve_numpy(
+        self, p: NDArray[np.float64], q_ref: NDArray[np.float64], continuous: bool
+    ) -> IKSolution:
+        """:meth:`solve`, vectorised over the frames with numpy."""
         n_batch, n_steps = p.shape[:2]
         per_frame_ref = q_ref.ndim == 3
         flat = p.reshape(-1, 4).T.copy()  # four contiguous component arrays
@@ -411,7 +472,7 @@ class GeometricIK:
         e_n = pk.axis_dot(e, n_b)
         d_b = (e[0] - e_n * n_b[0], e[1] - e_n * n_b[1], e[2] - e_n * n_b[2])
         norm_d = np.sqrt(pk.dot(d_b, d_b))
-        straight = norm_d < STRAIGHT_TOL * float(np.linalg.norm(self.elbow))
+        straight = norm_d < self._straight_tol
         if straight.any():
             fb = pk.cross_axis(b3, n_b)
             fb_inv = self.bend_sign / np.sqrt(pk.dot(fb, fb))
