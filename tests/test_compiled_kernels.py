@@ -173,3 +173,53 @@ def test_backend_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setenv("PCAIMIT_KERNELS", "fortran")
     with pytest.raises(InvalidValueError, match="PCAIMIT_KERNELS"):
         backend()
+
+
+@pytest.mark.parametrize("name", ["hrp2", "panda"])
+def test_rnea_adjoint_equals_pinocchio(name: str) -> None:
+    from pcaimit.robot.torque_cost import ChainDynamics
+    from pcaimit.robot.torque_cost_kernel import rnea_adjoint
+
+    arm = Arm.bundled(name)
+    model, data = arm.model, arm.model.createData()
+    dyn = ChainDynamics.from_model(model, arm.geometry)
+    rng = np.random.default_rng(18)
+    n = 40
+    q = rng.uniform(arm.lower, arm.upper, size=(n, 7))
+    v = rng.uniform(-2.0, 2.0, size=(n, 7))
+    a = rng.uniform(-5.0, 5.0, size=(n, 7))
+    w = rng.uniform(0.5, 1.5, size=n)
+    tau, g_q, g_v, g_a = rnea_adjoint(
+        q, v, a, w, dyn.axes, dyn.origins, dyn.mass, dyn.com, dyn.inertia, dyn.gravity,
+        dyn.armature,
+    )  # fmt: skip
+    for t in range(n):
+        expected = pin.rnea(model, data, q[t], v[t], a[t])
+        d_q, d_v, d_a = pin.computeRNEADerivatives(model, data, q[t], v[t], a[t])
+        g = w[t] * expected
+        scale = max(1.0, float(np.abs(expected).max()))
+        np.testing.assert_allclose(tau[t], expected, atol=TOL * scale, rtol=0.0)
+        for got, d in ((g_q, d_q), (g_v, d_v), (g_a, d_a)):
+            want = d.T @ g
+            np.testing.assert_allclose(got[t], want, atol=TOL * max(1.0, np.abs(want).max()))
+
+
+def test_torque_cost_gradient_kernel_equals_pinocchio_path() -> None:
+    from pcaimit.robot.torque_cost import ChainDynamics, torque_cost_gradient
+
+    arm = Arm.default()
+    model, data = arm.model, arm.model.createData()
+    dyn = ChainDynamics.from_model(model, arm.geometry)
+    rng = np.random.default_rng(19)
+    q = arm.rest_posture + np.cumsum(rng.normal(0.0, 0.01, size=(201, 7)), axis=0)
+    dt = 0.01
+    ref = torque_cost_gradient(model, data, q, dt, implementation="numpy")
+    got = torque_cost_gradient(model, data, q, dt, dynamics=dyn, implementation="numba")
+    assert got.value == pytest.approx(ref.value, rel=TOL)
+    scale = np.abs(ref.gradient).max()
+    np.testing.assert_allclose(got.gradient, ref.gradient, atol=TOL * scale, rtol=0.0)
+    np.testing.assert_allclose(got.torques, ref.torques, atol=TOL * np.abs(ref.torques).max())
+    # a model with a heavier forearm gives other torques: the check can fail
+    heavy = dataclasses.replace(dyn, mass=dyn.mass * np.where(np.arange(7) == 3, 1.01, 1.0))
+    other = torque_cost_gradient(model, data, q, dt, dynamics=heavy, implementation="numba")
+    assert abs(other.value - ref.value) > 1e-6 * ref.value

@@ -40,7 +40,12 @@ from pcaimit.robot.inverse_kinematics import (
 )
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.numeric_ik import NumericIK
-from pcaimit.robot.torque_cost import TorqueCost, torque_cost, torque_cost_gradient
+from pcaimit.robot.torque_cost import (
+    ChainDynamics,
+    TorqueCost,
+    torque_cost,
+    torque_cost_gradient,
+)
 from pcaimit.robot.unreachable import unreachable_error
 from pcaimit.robot.urdf_loading import N_ARM_JOINTS, load_arm_model
 from pcaimit.validation import check_array, check_finite, check_positive
@@ -119,6 +124,8 @@ class Arm:
         for arr in (self._lower, self._upper, self._rest):
             arr.setflags(write=False)
         self._geometry = ChainGeometry.from_model(model, self._frame_ids)
+        serial = list(model.parents) == [0, *range(model.njoints - 1)]
+        self._dynamics = ChainDynamics.from_model(model, self._geometry) if serial else None
         self._ik: GeometricIK | NumericIK
         offset, axis = shoulder_offset(self._geometry)
         upper_arm = float(np.linalg.norm(self._geometry.points["elbow"]))
@@ -468,7 +475,9 @@ class Arm:
         return torque_cost(joint_torques(self._model, self._buffer(), arr, dt), dt)
 
     def torque_cost_gradient(self, q: ArrayLike, dt: float) -> TorqueCost:
-        """Eq. 3.4 with its exact gradient ``df/dQ`` (``computeRNEADerivatives``).
+        """Eq. 3.4 with its exact gradient ``df/dQ`` (the compiled adjoint of
+        :mod:`pcaimit.robot.torque_cost_kernel`, or Pinocchio's ``computeRNEADerivatives``
+        with ``PCAIMIT_KERNELS=numpy``).
 
         Args:
             q: joint trajectory ``Q``, shape ``(n_steps, 7)`` in [rad], ``n_steps >= 3``.
@@ -479,7 +488,7 @@ class Arm:
             ``(n_steps, 7)``, torques ``(n_steps, 7)``.
         """
         arr, dt = self._check_trajectory(q, dt)
-        return torque_cost_gradient(self._model, self._buffer(), arr, dt)
+        return torque_cost_gradient(self._model, self._buffer(), arr, dt, dynamics=self._dynamics)
 
     def __repr__(self) -> str:
         return f"Arm({self._name!r}, joints={list(self._joint_names)!r})"

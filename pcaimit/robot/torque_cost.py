@@ -21,9 +21,63 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 from pcaimit.robot.inverse_dynamics import derivative_matrix, trajectory_derivatives
+from pcaimit.robot.kinematics import ChainGeometry
 
-__all__ = ["TorqueCost", "quadrature_weights", "torque_cost", "torque_cost_gradient"]
+__all__ = [
+    "ChainDynamics",
+    "TorqueCost",
+    "quadrature_weights",
+    "torque_cost",
+    "torque_cost_gradient",
+]
+
+
+@dataclass(frozen=True)
+class ChainDynamics:
+    """The chain's inertial constants at ``q = 0`` in the arm base frame (for the kernel).
+
+    Attributes:
+        axes, origins: joint axes and points on them, ``(n, 3)`` (:class:`ChainGeometry`).
+        mass: body masses in [kg], ``(n,)``.
+        com: centres of mass in [m], ``(n, 3)``.
+        inertia: rotational inertias about them in [kg m^2], ``(n, 3, 3)``.
+        gravity: in [m/s^2], ``(3,)``.
+        armature: rotor inertias in [kg m^2], ``(n,)``.
+    """
+
+    axes: NDArray[np.float64]
+    origins: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    com: NDArray[np.float64]
+    inertia: NDArray[np.float64]
+    gravity: NDArray[np.float64]
+    armature: NDArray[np.float64]
+
+    @classmethod
+    def from_model(cls, model: pin.Model, geometry: ChainGeometry) -> ChainDynamics:
+        """Read a serial chain of revolute joints (joints 1..n of ``model``)."""
+        data = model.createData()
+        pin.forwardKinematics(model, data, np.zeros(model.nq))
+        shoulder = np.array(data.oMi[1].translation) - geometry.origins[0]
+        n = model.njoints - 1
+        mass, com, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
+        for i in range(n):
+            body, placement = model.inertias[i + 1], data.oMi[i + 1]
+            rot = np.array(placement.rotation)
+            mass[i] = body.mass
+            com[i] = rot @ np.array(body.lever) + np.array(placement.translation) - shoulder
+            inertia[i] = rot @ np.array(body.inertia) @ rot.T
+        return cls(
+            axes=np.ascontiguousarray(geometry.axes),
+            origins=np.ascontiguousarray(geometry.origins),
+            mass=mass,
+            com=com,
+            inertia=inertia,
+            gravity=np.array(model.gravity.linear, dtype=np.float64),
+            armature=np.array(model.armature, dtype=np.float64),
+        )
 
 
 @dataclass(frozen=True)
@@ -58,7 +112,13 @@ def torque_cost(tau: NDArray[np.float64], dt: float) -> float:
 
 
 def torque_cost_gradient(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], dt: float
+    model: pin.Model,
+    data: pin.Data,
+    q: NDArray[np.float64],
+    dt: float,
+    *,
+    dynamics: ChainDynamics | None = None,
+    implementation: Backend | None = None,
 ) -> TorqueCost:
     """Eq. 3.4 and its gradient with respect to the joint trajectory.
 
@@ -66,12 +126,39 @@ def torque_cost_gradient(
         model, data: Pinocchio model of the arm and a data buffer for it.
         q: joint angles, shape ``(n_steps, nv)`` in [rad], C-contiguous, ``n_steps >= 3``.
         dt: sampling period in [s].
+        dynamics: the chain's constants; with them (and ``implementation`` ``"numba"``)
+            the products ``G_x`` come from the compiled kernel of
+            :mod:`pcaimit.robot.torque_cost_kernel`, else from Pinocchio's
+            ``computeRNEADerivatives`` at every sample.
+        implementation: ``"numba"`` or ``"numpy"``; default
+            :func:`pcaimit.robot.compiled_kernels.backend`.
 
     Returns:
         :class:`TorqueCost` with value, gradient ``(n_steps, nv)`` and torques.
     """
     n_steps, nv = q.shape
     v, a = trajectory_derivatives(q, dt)
+    weights = quadrature_weights(n_steps, dt)
+    d_t = derivative_matrix(n_steps, dt).T
+    if dynamics is not None and (implementation or backend()) == "numba" and kernels():
+        from pcaimit.robot import torque_cost_kernel
+
+        tau, g_q, g_v, g_a = torque_cost_kernel.rnea_adjoint(
+            q,
+            np.ascontiguousarray(v),
+            np.ascontiguousarray(a),
+            weights,
+            dynamics.axes,
+            dynamics.origins,
+            dynamics.mass,
+            dynamics.com,
+            dynamics.inertia,
+            dynamics.gravity,
+            dynamics.armature,
+        )
+        gradient = g_q + d_t @ (g_v + d_t @ g_a)
+        value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
+        return TorqueCost(value=value, gradient=gradient, torques=tau)
     tau = np.empty_like(q)
     dq = np.empty((n_steps, nv, nv))
     dv = np.empty((n_steps, nv, nv))
@@ -80,12 +167,10 @@ def torque_cost_gradient(
     for t in range(n_steps):
         dq[t], dv[t], da[t] = derivs(model, data, q[t], v[t], a[t])
         tau[t] = data.tau
-    weights = quadrature_weights(n_steps, dt)
     g = weights[:, None] * tau
     g_q = np.einsum("tij,ti->tj", dq, g)
     g_v = np.einsum("tij,ti->tj", dv, g)
     g_a = np.einsum("tij,ti->tj", da, g)
-    d_t = derivative_matrix(n_steps, dt).T
     gradient = g_q + d_t @ (g_v + d_t @ g_a)
     value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
     return TorqueCost(value=value, gradient=gradient, torques=tau)
