@@ -1,4 +1,4 @@
-"""Online generation speed (issue 5, point 4): target -> joint trajectory, median of many targets.
+"""Online generation speed (issues 5 and 11): target -> joint trajectory, median of many targets.
 
 Uses ``runs/<case>/database.npz`` if it exists (``python -m pcaimit.case_study`` or
 ``pcaimit run`` write it), otherwise exports one from the table demonstrations without
@@ -6,15 +6,21 @@ evolution. Prints a table: reconstruction of ``p(t)`` only, target to joint traj
 (region lookup, ``q_E`` choice, Eq. 2.10-2.12, IK), the same with the torque cost of
 Eq. 3.4, a re-plan, and side by side in the same process a ProMP of ``movement_primitives``
 conditioned on start and goal (reconstruction of ``p(t)`` only, the peer of the first row).
+The rows that run the IK (and the torque cost) are measured twice, with the numpy path
+(``PCAIMIT_KERNELS=numpy``) and with the compiled kernels (``numba``, the default),
+interleaved; each number is the median over ``--runs`` runs of the median over the targets.
 The thesis reports 10 ms in MATLAB for one motion.
 
-    python benchmarks/bench_online.py [--case table] [--repeats 300]
+    python benchmarks/bench_online.py [--case table] [--repeats 300] [--runs 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -40,11 +46,38 @@ def load_or_build(case: str, arm: Arm) -> MotionDatabase:
     )
 
 
+_FIRST_CALL = """
+import time
+import numpy as np
+from pcaimit.robot import Arm
+arm = Arm.default()
+p = arm.augmented(np.tile(arm.rest_posture, (201, 1)))
+t0 = time.perf_counter()
+arm.ik(p)
+t1 = time.perf_counter()
+arm.ik(p)
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def first_call(kernels: str) -> tuple[float, float]:
+    """First and second ``Arm.ik`` of a 201-step trajectory in a fresh process [s]
+    (numba: import of numba and loading of its on-disk cache, or compiling)."""
+    env = {**os.environ, "PCAIMIT_KERNELS": kernels}
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True, check=True
+    )
+    first, second = (float(x) for x in out.stdout.split())
+    return first, second
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--case", default="table")
     parser.add_argument("--repeats", type=int, default=300)
+    parser.add_argument("--runs", type=int, default=3, help="runs over the targets per row")
     args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} at the start")
     arm = Arm.default()
     db = load_or_build(args.case, arm)
     rng = np.random.default_rng(0)
@@ -55,34 +88,35 @@ def main() -> None:
         if db.workspace.contains(x) and db.generate(x, with_cost=False).feasible:
             targets.append(x)
 
-    def median_over_targets(fn) -> float:
+    def median_over_targets(fn, kernels: str = "numba") -> float:
+        os.environ["PCAIMIT_KERNELS"] = kernels
         fn(targets[0])
-        times = []
-        for x in targets:
-            t0 = time.perf_counter()
-            fn(x)
-            times.append(time.perf_counter() - t0)
-        return statistics.median(times)
+        per_run = []
+        for _ in range(args.runs):
+            times = []
+            for x in targets:
+                t0 = time.perf_counter()
+                fn(x)
+                times.append(time.perf_counter() - t0)
+            per_run.append(statistics.median(times))
+        os.environ.pop("PCAIMIT_KERNELS")
+        return statistics.median(per_run)
 
     def p_only(x) -> None:
         cluster = db.cluster_for(x).cluster
         cluster.basis.generate(db.start, np.append(x, cluster.targets[0, 3]))
 
-    rows = [
-        ("p(t) only: region, Eq. 2.10-2.12", median_over_targets(p_only)),
-        (
-            "target -> joint trajectory (IK)",
-            median_over_targets(lambda x: db.generate(x, with_cost=False)),
-        ),
-        ("target -> joints + torque cost", median_over_targets(lambda x: db.generate(x))),
-    ]
     base = db.generate(targets[0])
-    rows.append(
-        (
-            "replan at 1.5 s to a new target",
-            median_over_targets(lambda x: db.replan(base, 1.5, x, with_cost=False)),
-        )
-    )
+    timed = {
+        "target -> joint trajectory (IK)": lambda x: db.generate(x, with_cost=False),
+        "target -> joints + torque cost": lambda x: db.generate(x),
+        "replan at 1.5 s to a new target": lambda x: db.replan(base, 1.5, x, with_cost=False),
+    }
+    rows = [("p(t) only: region, Eq. 2.10-2.12", median_over_targets(p_only))]
+    for name, fn in timed.items():
+        old = median_over_targets(fn, "numpy")
+        new = median_over_targets(fn, "numba")
+        rows += [(f"{name}, numpy path", old), (f"{name}, compiled", new)]
     try:
         from movement_primitives.promp import ProMP
     except ImportError:
@@ -100,14 +134,22 @@ def main() -> None:
             cond.mean_trajectory(t)
 
         rows.append(("peer: ProMP condition + mean (p(t) only)", median_over_targets(promp_p)))
-    ref = rows[1][1]
+    ref = rows[2][1]  # target -> joint trajectory, compiled
     print(
-        f"online generation, case {args.case}, {db.n_steps} steps, median over {len(targets)} targets"
+        f"online generation, case {args.case}, {db.n_steps} steps, median over "
+        f"{len(targets)} targets, median of {args.runs} runs"
     )
-    print(f"{'operation':44s} {'median [ms]':>12s} {'/ target->joints':>17s}  target")
+    print(f"{'operation':56s} {'median [ms]':>12s} {'/ target->joints':>17s}  target")
     for name, sec in rows:
-        goal = "<= 1 ms (thesis: 10 ms)" if name.startswith("target -> joint trajectory") else ""
-        print(f"{name:44s} {sec * 1e3:12.3f} {sec / ref:17.2f}  {goal}")
+        goal = "<= 0.3 ms (thesis: 10 ms)" if name.startswith("target -> joint trajectory") else ""
+        print(f"{name:56s} {sec * 1e3:12.3f} {sec / ref:17.2f}  {goal}")
+    print("\nfirst Arm.ik in a fresh process (median of 3)")
+    for kernels in ("numpy", "numba"):
+        runs = [first_call(kernels) for _ in range(3)]
+        first = statistics.median(r[0] for r in runs)
+        second = statistics.median(r[1] for r in runs)
+        print(f"{kernels:6s} first call {first * 1e3:9.1f} ms, second {second * 1e3:7.3f} ms")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
 if __name__ == "__main__":

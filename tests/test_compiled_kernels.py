@@ -223,3 +223,14 @@ def test_torque_cost_gradient_kernel_equals_pinocchio_path() -> None:
     heavy = dataclasses.replace(dyn, mass=dyn.mass * np.where(np.arange(7) == 3, 1.01, 1.0))
     other = torque_cost_gradient(model, data, q, dt, dynamics=heavy, implementation="numba")
     assert abs(other.value - ref.value) > 1e-6 * ref.value
+
+
+def test_arm_torques_by_kernel_equal_pinocchio(monkeypatch: pytest.MonkeyPatch) -> None:
+    arm = Arm.default()
+    rng = np.random.default_rng(20)
+    q = arm.rest_posture + np.cumsum(rng.normal(0.0, 0.01, size=(201, 7)), axis=0)
+    monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
+    ref_tau, ref_cost = arm.torques(q, 0.01), arm.torque_cost(q, 0.01)
+    monkeypatch.setenv("PCAIMIT_KERNELS", "numba")
+    np.testing.assert_allclose(arm.torques(q, 0.01), ref_tau, atol=TOL * np.abs(ref_tau).max())
+    assert arm.torque_cost(q, 0.01) == pytest.approx(ref_cost, rel=TOL)

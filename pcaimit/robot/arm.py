@@ -462,7 +462,7 @@ class Arm:
             ``tau``, shape ``(n_steps, 7)`` in [N m].
         """
         arr, dt = self._check_trajectory(q, dt)
-        return joint_torques(self._model, self._buffer(), arr, dt)
+        return joint_torques(self._model, self._buffer(), arr, dt, dynamics=self._dynamics)
 
     def torque_cost(self, q: ArrayLike, dt: float) -> float:
         """``f = 1/2 integral ||tau||^2 dt`` (Eq. 3.4), trapezoidal rule, in [N^2 m^2 s].
@@ -472,7 +472,8 @@ class Arm:
             dt: sampling period in [s].
         """
         arr, dt = self._check_trajectory(q, dt)
-        return torque_cost(joint_torques(self._model, self._buffer(), arr, dt), dt)
+        tau = joint_torques(self._model, self._buffer(), arr, dt, dynamics=self._dynamics)
+        return torque_cost(tau, dt)
 
     def torque_cost_gradient(self, q: ArrayLike, dt: float) -> TorqueCost:
         """Eq. 3.4 with its exact gradient ``df/dQ`` (the compiled adjoint of

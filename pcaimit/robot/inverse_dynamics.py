@@ -10,13 +10,17 @@ so they agree with every other velocity in pcaimit. Because that helper is linea
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from pcaimit.derivative import derivative, second_derivative
+from pcaimit.robot.compiled_kernels import Backend, backend, kernels
+
+if TYPE_CHECKING:
+    from pcaimit.robot.torque_cost import ChainDynamics
 
 __all__ = ["JointDerivatives", "derivative_matrix", "joint_torques", "trajectory_derivatives"]
 
@@ -55,7 +59,13 @@ def trajectory_derivatives(q: NDArray[np.float64], dt: float) -> JointDerivative
 
 
 def joint_torques(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], dt: float
+    model: pin.Model,
+    data: pin.Data,
+    q: NDArray[np.float64],
+    dt: float,
+    *,
+    dynamics: ChainDynamics | None = None,
+    implementation: Backend | None = None,
 ) -> NDArray[np.float64]:
     """Joint torques along a trajectory, Eq. 3.3, by RNEA at every sample.
 
@@ -63,11 +73,33 @@ def joint_torques(
         model, data: Pinocchio model of the arm and a data buffer for it.
         q: joint angles, shape ``(n_steps, nv)`` in [rad], C-contiguous, ``n_steps >= 3``.
         dt: sampling period in [s].
+        dynamics: the chain's constants; with them (and ``implementation`` ``"numba"``)
+            the compiled RNEA of :mod:`pcaimit.robot.torque_cost_kernel`, else
+            Pinocchio's ``rnea`` at every sample.
+        implementation: ``"numba"`` or ``"numpy"``; default
+            :func:`pcaimit.robot.compiled_kernels.backend`.
 
     Returns:
         ``tau``, shape ``(n_steps, nv)`` in [N m].
     """
     v, a = trajectory_derivatives(q, dt)
+    if dynamics is not None and (implementation or backend()) == "numba" and kernels():
+        from pcaimit.robot import torque_cost_kernel
+
+        return torque_cost_kernel.rnea_adjoint(
+            np.ascontiguousarray(q),
+            np.ascontiguousarray(v),
+            np.ascontiguousarray(a),
+            np.zeros(q.shape[0]),
+            dynamics.axes,
+            dynamics.origins,
+            dynamics.mass,
+            dynamics.com,
+            dynamics.inertia,
+            dynamics.gravity,
+            dynamics.armature,
+            False,
+        )[0]
     tau = np.empty_like(q)
     rnea = pin.rnea
     for t in range(q.shape[0]):

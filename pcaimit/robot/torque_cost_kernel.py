@@ -99,6 +99,7 @@ def rnea_adjoint(
     inertia0: NDArray[np.float64],
     gravity: NDArray[np.float64],
     armature: NDArray[np.float64],
+    adjoint: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Torques and ``(dtau/dx)^T g`` for ``x = q, v, a`` along a trajectory (module doc).
 
@@ -112,6 +113,7 @@ def rnea_adjoint(
         inertia0: rotational inertias about them at ``q = 0`` [kg m^2], ``(n, 3, 3)``.
         gravity: gravity [m/s^2], ``(3,)``.
         armature: rotor inertias added to the joint torques [kg m^2], ``(n,)``.
+        adjoint: also compute the products (else they are left uninitialised).
 
     Returns:
         ``(tau, G_q, G_v, G_a)``, each ``(n_steps, n)``.
@@ -216,6 +218,8 @@ def rnea_adjoint(
                 for k in range(6):
                     F[i, k] += F[i + 1, k]
             tau[t, i] = _dot6(S[i], F[i]) + armature[i] * a[t, i]
+        if not adjoint:
+            continue
         # adjoint: Fb_k = sum_{i <= k} g_i s_i
         for i in range(n):
             g = weights[t] * tau[t, i]
