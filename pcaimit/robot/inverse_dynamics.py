@@ -20,7 +20,7 @@ from pcaimit.derivative import derivative, second_derivative
 from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 
 if TYPE_CHECKING:
-    from pcaimit.robot.torque_cost import ChainDynamics
+    from pcaimit.robot.chain_dynamics import ChainDynamics
 
 __all__ = ["JointDerivatives", "derivative_matrix", "joint_torques", "trajectory_derivatives"]
 
