@@ -23,7 +23,11 @@ from numpy.typing import NDArray
 
 from pcaimit.robot.chain_dynamics import ChainDynamics
 from pcaimit.robot.compiled_kernels import Backend, backend, kernels
-from pcaimit.robot.inverse_dynamics import derivative_matrix, trajectory_derivatives
+from pcaimit.robot.inverse_dynamics import (
+    derivative_matrix,
+    derivative_transpose,
+    trajectory_derivatives,
+)
 
 __all__ = [
     "ChainDynamics",
@@ -93,7 +97,6 @@ def torque_cost_gradient(
     n_steps, nv = q.shape
     v, a = trajectory_derivatives(q, dt)
     weights = quadrature_weights(n_steps, dt)
-    d_t = derivative_matrix(n_steps, dt).T
     if dynamics is not None and (implementation or backend()) == "numba" and kernels():
         from pcaimit.robot import torque_cost_kernel
 
@@ -110,7 +113,7 @@ def torque_cost_gradient(
             dynamics.gravity,
             dynamics.armature,
         )
-        gradient = g_q + d_t @ (g_v + d_t @ g_a)
+        gradient = g_q + derivative_transpose(g_v + derivative_transpose(g_a, dt), dt)
         value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
         return TorqueCost(value=value, gradient=gradient, torques=tau)
     tau = np.empty_like(q)
@@ -125,6 +128,7 @@ def torque_cost_gradient(
     g_q = np.einsum("tij,ti->tj", dq, g)
     g_v = np.einsum("tij,ti->tj", dv, g)
     g_a = np.einsum("tij,ti->tj", da, g)
+    d_t = derivative_matrix(n_steps, dt).T
     gradient = g_q + d_t @ (g_v + d_t @ g_a)
     value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
     return TorqueCost(value=value, gradient=gradient, torques=tau)
