@@ -234,3 +234,14 @@ def test_arm_torques_by_kernel_equal_pinocchio(monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setenv("PCAIMIT_KERNELS", "numba")
     np.testing.assert_allclose(arm.torques(q, 0.01), ref_tau, atol=TOL * np.abs(ref_tau).max())
     assert arm.torque_cost(q, 0.01) == pytest.approx(ref_cost, rel=TOL)
+
+
+def test_kernel_derivatives_are_the_derivative_helpers_bit_for_bit() -> None:
+    from pcaimit.robot.inverse_dynamics import trajectory_derivatives
+    from pcaimit.robot.torque_cost_kernel import trajectory_derivatives as compiled
+
+    rng = np.random.default_rng(22)
+    for n in (3, 5, 201):
+        q = rng.normal(size=(n, 7))
+        for got, want in zip(compiled(q, 0.02), trajectory_derivatives(q, 0.02), strict=True):
+            np.testing.assert_array_equal(got, want)

@@ -214,3 +214,14 @@ def test_round_trip_property(unit: list[float]) -> None:
 
 
 _ARM = Arm.default()
+
+
+def test_ik_or_none_is_ik_without_the_error(arm: Arm) -> None:
+    rng = np.random.default_rng(5)
+    p = random_targets(arm, rng, 50)
+    np.testing.assert_array_equal(arm.ik_or_none(p, continuous=False), arm.ik(p, continuous=False))
+    far = p.copy()
+    far[7, :3] *= 10.0  # one target beyond the reach
+    assert arm.ik_or_none(far, continuous=False) is None
+    with pytest.raises(UnreachableTargetError):
+        arm.ik(far, continuous=False)

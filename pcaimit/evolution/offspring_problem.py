@@ -81,8 +81,10 @@ class OffspringProblem:
             singular at some frame.
         """
         p = self.trajectory(z)
+        q = arm.ik_or_none(p, arm.rest_posture)
+        if q is None:
+            return None
         try:
-            q = arm.ik(p, arm.rest_posture)
             jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)
         except UnreachableTargetError:
             return None

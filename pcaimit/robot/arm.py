@@ -437,6 +437,17 @@ class Arm:
             raise unreachable_error(p, sol, self._joint_names, self._lower, self._upper, self.reach)
         return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
 
+    def ik_or_none(
+        self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
+    ) -> NDArray[np.float64] | None:
+        """:meth:`ik`, but ``None`` instead of raising when some target is unreachable
+        (for callers that only need to know, e.g. an optimiser's trial points: building
+        the error's per-frame reasons costs about as much as the IK)."""
+        p, sol = self._solve(p, q_ref, continuous)
+        if not sol.ok.all():
+            return None
+        return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
+
     def reachable(
         self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
     ) -> NDArray[np.bool_]:

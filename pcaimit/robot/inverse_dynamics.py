@@ -116,14 +116,15 @@ def joint_torques(
     Returns:
         ``tau``, shape ``(n_steps, nv)`` in [N m].
     """
-    v, a = trajectory_derivatives(q, dt)
     if dynamics is not None and (implementation or backend()) == "numba" and kernels():
         from pcaimit.robot import torque_cost_kernel
 
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        v, a = torque_cost_kernel.trajectory_derivatives(q, float(dt))
         return torque_cost_kernel.rnea_adjoint(
-            np.ascontiguousarray(q),
-            np.ascontiguousarray(v),
-            np.ascontiguousarray(a),
+            q,
+            v,
+            a,
             np.zeros(q.shape[0]),
             dynamics.axes,
             dynamics.origins,
@@ -134,6 +135,7 @@ def joint_torques(
             dynamics.armature,
             False,
         )[0]
+    v, a = trajectory_derivatives(q, dt)
     tau = np.empty_like(q)
     rnea = pin.rnea
     for t in range(q.shape[0]):

@@ -95,15 +95,16 @@ def torque_cost_gradient(
         :class:`TorqueCost` with value, gradient ``(n_steps, nv)`` and torques.
     """
     n_steps, nv = q.shape
-    v, a = trajectory_derivatives(q, dt)
     weights = quadrature_weights(n_steps, dt)
     if dynamics is not None and (implementation or backend()) == "numba" and kernels():
         from pcaimit.robot import torque_cost_kernel
 
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        v, a = torque_cost_kernel.trajectory_derivatives(q, float(dt))
         tau, g_q, g_v, g_a = torque_cost_kernel.rnea_adjoint(
             q,
-            np.ascontiguousarray(v),
-            np.ascontiguousarray(a),
+            v,
+            a,
             weights,
             dynamics.axes,
             dynamics.origins,
@@ -116,6 +117,7 @@ def torque_cost_gradient(
         gradient = g_q + derivative_transpose(g_v + derivative_transpose(g_a, dt), dt)
         value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
         return TorqueCost(value=value, gradient=gradient, torques=tau)
+    v, a = trajectory_derivatives(q, dt)
     tau = np.empty_like(q)
     dq = np.empty((n_steps, nv, nv))
     dv = np.empty((n_steps, nv, nv))

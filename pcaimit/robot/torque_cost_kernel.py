@@ -36,7 +36,34 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["rnea_adjoint"]
+__all__ = ["rnea_adjoint", "trajectory_derivatives"]
+
+
+@njit(cache=True)
+def _gradient(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """``numpy.gradient(y, dt, axis=0, edge_order=2)``, the same operations (bit for bit)."""
+    n, k = y.shape
+    out = np.empty((n, k))
+    two_dt = 2.0 * dt
+    for i in range(1, n - 1):
+        for j in range(k):
+            out[i, j] = (y[i + 1, j] - y[i - 1, j]) / two_dt
+    a0, b0, c0 = -1.5 / dt, 2.0 / dt, -0.5 / dt
+    a1, b1, c1 = 0.5 / dt, -2.0 / dt, 1.5 / dt
+    for j in range(k):
+        out[0, j] = a0 * y[0, j] + b0 * y[1, j] + c0 * y[2, j]
+        out[n - 1, j] = a1 * y[n - 3, j] + b1 * y[n - 2, j] + c1 * y[n - 1, j]
+    return out
+
+
+@njit(cache=True)
+def trajectory_derivatives(
+    q: NDArray[np.float64], dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Velocities and accelerations of ``q`` (n_steps, n) as
+    :func:`pcaimit.robot.inverse_dynamics.trajectory_derivatives` computes them."""
+    v = _gradient(q, dt)
+    return v, _gradient(v, dt)
 
 
 @njit(cache=True, inline="always")
