@@ -28,7 +28,7 @@ _TWO_PI = 2.0 * math.pi
 _OK, _TOO_FAR, _TOO_CLOSE, _JOINT_LIMIT = 0, 1, 2, 3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _wrap(q: float, lo: float, hi: float, tol: float) -> tuple[float, bool, float]:
     """Scalar ``_wrap_into``: ``(clipped, ok, representative)``."""
     w = q + _TWO_PI if q < lo - tol else q
@@ -41,7 +41,7 @@ def _wrap(q: float, lo: float, hi: float, tol: float) -> tuple[float, bool, floa
     return clipped, ok, w
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _angle_about(
     k0: float,
     k1: float,
@@ -73,7 +73,7 @@ def _angle_about(
     return angle
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rotate(
     k: NDArray[np.float64], cos_t: float, sin_t: float, v0: float, v1: float, v2: float
 ) -> tuple[float, float, float]:

@@ -113,6 +113,7 @@ def torque_cost_gradient(
             dynamics.inertia,
             dynamics.gravity,
             dynamics.armature,
+            True,  # passed, not defaulted: one compiled signature with joint_torques
         )
         gradient = g_q + derivative_transpose(g_v + derivative_transpose(g_a, dt), dt)
         value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))

@@ -66,7 +66,7 @@ def trajectory_derivatives(
     return v, _gradient(v, dt)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mxm(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """Motion cross motion: ``(a_w x b_w, a_w x b_v + a_v x b_w)``."""
     w0 = a[1] * b[2] - a[2] * b[1]
@@ -78,7 +78,7 @@ def _mxm(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64
     out[0], out[1], out[2], out[3], out[4], out[5] = w0, w1, w2, v0, v1, v2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mxf(m: NDArray[np.float64], f: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """Motion cross force: ``(m_w x f_n + m_v x f_f, m_w x f_f)``."""
     n0 = m[1] * f[2] - m[2] * f[1] + m[4] * f[5] - m[5] * f[4]
@@ -90,7 +90,7 @@ def _mxf(m: NDArray[np.float64], f: NDArray[np.float64], out: NDArray[np.float64
     out[0], out[1], out[2], out[3], out[4], out[5] = n0, n1, n2, f0, f1, f2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _inertia(
     mass: float,
     c: NDArray[np.float64],
@@ -108,7 +108,7 @@ def _inertia(
     out[3], out[4], out[5] = p0, p1, p2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _dot6(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 
