@@ -245,3 +245,16 @@ def test_kernel_derivatives_are_the_derivative_helpers_bit_for_bit() -> None:
         q = rng.normal(size=(n, 7))
         for got, want in zip(compiled(q, 0.02), trajectory_derivatives(q, 0.02), strict=True):
             np.testing.assert_array_equal(got, want)
+
+
+def test_kernel_derivative_transpose_equals_the_dense_product() -> None:
+    from pcaimit.robot.inverse_dynamics import derivative_matrix
+    from pcaimit.robot.torque_cost_kernel import _derivative_transpose
+
+    rng = np.random.default_rng(21)
+    for n in (3, 4, 201):
+        x = rng.normal(size=(n, 7))
+        dense = derivative_matrix(n, 0.02).T @ x
+        np.testing.assert_allclose(_derivative_transpose(x, 0.02), dense, atol=1e-12, rtol=0)
+        # and it is the transpose, not the derivative itself
+        assert not np.allclose(_derivative_transpose(x, 0.02), derivative_matrix(n, 0.02) @ x)

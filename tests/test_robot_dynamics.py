@@ -9,11 +9,7 @@ import pytest
 from pcaimit.derivative import derivative, second_derivative
 from pcaimit.errors import InvalidValueError, ShapeError
 from pcaimit.robot import Arm, TorqueCost
-from pcaimit.robot.inverse_dynamics import (
-    derivative_matrix,
-    derivative_transpose,
-    joint_torques,
-)
+from pcaimit.robot.inverse_dynamics import derivative_matrix, joint_torques
 from pcaimit.robot.torque_cost import torque_cost_gradient
 
 # two-link planar arm in the x-y plane, joints about z, gravity along -y
@@ -177,13 +173,3 @@ def test_trajectory_validation(arm: Arm) -> None:
         arm.torque_cost(np.zeros((10, 6)), 0.02)
     with pytest.raises(InvalidValueError, match="dt"):
         arm.torque_cost(np.zeros((10, 7)), 0.0)
-
-
-def test_derivative_transpose_equals_the_dense_product() -> None:
-    rng = np.random.default_rng(21)
-    for n in (3, 4, 201):
-        x = rng.normal(size=(n, 7))
-        dense = derivative_matrix(n, 0.02).T @ x
-        np.testing.assert_allclose(derivative_transpose(x, 0.02), dense, atol=1e-12, rtol=0)
-        # and it is the transpose, not the derivative itself
-        assert not np.allclose(derivative_transpose(x, 0.02), derivative_matrix(n, 0.02) @ x)

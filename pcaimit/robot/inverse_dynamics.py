@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from pcaimit.derivative import END_WEIGHTS, START_WEIGHTS, derivative, second_derivative
+from pcaimit.derivative import derivative, second_derivative
 from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 
 if TYPE_CHECKING:
@@ -25,7 +25,6 @@ if TYPE_CHECKING:
 __all__ = [
     "JointDerivatives",
     "derivative_matrix",
-    "derivative_transpose",
     "joint_torques",
     "trajectory_derivatives",
 ]
@@ -57,34 +56,6 @@ def derivative_matrix(n_steps: int, dt: float) -> NDArray[np.float64]:
     """
     d = _unit_derivative_matrix(n_steps)
     return d if dt == 1.0 else d / dt
-
-
-def derivative_transpose(x: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-    """``derivative_matrix(n_steps, dt).T @ x`` from the stencil (O(n), not a dense product).
-
-    The helper's stencil: ``(y[i+1] - y[i-1]) / (2 dt)`` inside, the second-order
-    one-sided weights of :data:`pcaimit.derivative.START_WEIGHTS` /
-    :data:`~pcaimit.derivative.END_WEIGHTS` over ``dt`` at the ends. Equal to the dense
-    product up to the order of the floating-point sums.
-
-    Args:
-        x: shape ``(n_steps, k)``, ``n_steps >= 3``.
-        dt: sampling period in [s].
-
-    Returns:
-        shape ``(n_steps, k)`` in [unit of x / s].
-    """
-    h = 1.0 / (2.0 * dt)
-    out = np.zeros_like(x)
-    inner = x[1:-1] * h
-    out[2:] += inner
-    out[:-2] -= inner
-    first, last = x[0] / dt, x[-1] / dt
-    for k, w in enumerate(START_WEIGHTS):
-        out[k] += w * first
-    for k, w in enumerate(END_WEIGHTS):
-        out[k - 3] += w * last
-    return out
 
 
 def trajectory_derivatives(q: NDArray[np.float64], dt: float) -> JointDerivatives:

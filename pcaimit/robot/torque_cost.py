@@ -23,11 +23,7 @@ from numpy.typing import NDArray
 
 from pcaimit.robot.chain_dynamics import ChainDynamics
 from pcaimit.robot.compiled_kernels import Backend, backend, kernels
-from pcaimit.robot.inverse_dynamics import (
-    derivative_matrix,
-    derivative_transpose,
-    trajectory_derivatives,
-)
+from pcaimit.robot.inverse_dynamics import derivative_matrix, trajectory_derivatives
 
 __all__ = [
     "ChainDynamics",
@@ -99,12 +95,9 @@ def torque_cost_gradient(
     if dynamics is not None and (implementation or backend()) == "numba" and kernels():
         from pcaimit.robot import torque_cost_kernel
 
-        q = np.ascontiguousarray(q, dtype=np.float64)
-        v, a = torque_cost_kernel.trajectory_derivatives(q, float(dt))
-        tau, g_q, g_v, g_a = torque_cost_kernel.rnea_adjoint(
-            q,
-            v,
-            a,
+        value, gradient, tau = torque_cost_kernel.cost_gradient(
+            np.ascontiguousarray(q, dtype=np.float64),
+            float(dt),
             weights,
             dynamics.axes,
             dynamics.origins,
@@ -113,10 +106,7 @@ def torque_cost_gradient(
             dynamics.inertia,
             dynamics.gravity,
             dynamics.armature,
-            True,  # passed, not defaulted: one compiled signature with joint_torques
         )
-        gradient = g_q + derivative_transpose(g_v + derivative_transpose(g_a, dt), dt)
-        value = 0.5 * float(weights @ np.einsum("ij,ij->i", tau, tau))
         return TorqueCost(value=value, gradient=gradient, torques=tau)
     v, a = trajectory_derivatives(q, dt)
     tau = np.empty_like(q)

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["rnea_adjoint", "trajectory_derivatives"]
+__all__ = ["cost_gradient", "rnea_adjoint", "trajectory_derivatives"]
 
 
 @njit(cache=True)
@@ -303,3 +303,60 @@ def rnea_adjoint(
             for k in range(6):
                 sF[k] += g * w1[k]
     return tau, gq, gv, ga
+
+
+@njit(cache=True)
+def _derivative_transpose(x: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """``inverse_dynamics.derivative_transpose``: ``D^T x`` from the stencil."""
+    n, k = x.shape
+    out = np.zeros((n, k))
+    h = 1.0 / (2.0 * dt)
+    for i in range(1, n - 1):
+        for j in range(k):
+            inner = x[i, j] * h
+            out[i + 1, j] += inner
+            out[i - 1, j] -= inner
+    for j in range(k):
+        first, last = x[0, j] / dt, x[n - 1, j] / dt
+        out[0, j] += -1.5 * first
+        out[1, j] += 2.0 * first
+        out[2, j] += -0.5 * first
+        out[n - 3, j] += 0.5 * last
+        out[n - 2, j] += -2.0 * last
+        out[n - 1, j] += 1.5 * last
+    return out
+
+
+@njit(cache=True)
+def cost_gradient(
+    q: NDArray[np.float64],
+    dt: float,
+    weights: NDArray[np.float64],
+    axes: NDArray[np.float64],
+    origins: NDArray[np.float64],
+    mass: NDArray[np.float64],
+    com0: NDArray[np.float64],
+    inertia0: NDArray[np.float64],
+    gravity: NDArray[np.float64],
+    armature: NDArray[np.float64],
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 3.4 of a trajectory with its gradient in one call (``torque_cost_gradient``).
+
+    Returns:
+        ``(f, df/dQ (n_steps, n), tau (n_steps, n))`` with
+        ``df/dQ = G_q + D^T (G_v + D^T G_a)``.
+    """
+    v, a = trajectory_derivatives(q, dt)
+    tau, g_q, g_v, g_a = rnea_adjoint(
+        q, v, a, weights, axes, origins, mass, com0, inertia0, gravity, armature, True
+    )
+    inner = g_v + _derivative_transpose(g_a, dt)
+    gradient = g_q + _derivative_transpose(inner, dt)
+    n_steps, n = tau.shape
+    value = 0.0
+    for t in range(n_steps):
+        sq = 0.0
+        for j in range(n):
+            sq += tau[t, j] * tau[t, j]
+        value += weights[t] * sq
+    return 0.5 * value, gradient, tau
