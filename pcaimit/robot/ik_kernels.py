@@ -54,8 +54,13 @@ def _angle_about(
     y2: float,
     check: bool,
     fallback: float,
-) -> float:
-    """Paden-Kahan subproblem 1 (``paden_kahan.angle_about_axis``)."""
+) -> tuple[float, float, float]:
+    """Paden-Kahan subproblem 1 (``paden_kahan.angle_about_axis``).
+
+    Returns:
+        ``(t, cos t, sin t)``; the cosine and sine from the atan2 arguments (normalised)
+        rather than by two more trigonometric calls.
+    """
     ax = k0 * x0 + k1 * x1 + k2 * x2
     xp0, xp1, xp2 = x0 - k0 * ax, x1 - k1 * ax, x2 - k2 * ax
     ay = k0 * y0 + k1 * y1 + k2 * y2
@@ -65,12 +70,14 @@ def _angle_about(
     c2 = k0 * xp1 - k1 * xp0
     sin_t = c0 * yp0 + c1 * yp1 + c2 * yp2
     cos_t = xp0 * yp0 + xp1 * yp1 + xp2 * yp2
-    angle = math.atan2(sin_t, cos_t)
     if check:
         tol = 1e-24  # paden_kahan.DEGENERATE_NORM ** 2
         if (xp0 * xp0 + xp1 * xp1 + xp2 * xp2 < tol) or (yp0 * yp0 + yp1 * yp1 + yp2 * yp2 < tol):
-            angle = fallback
-    return angle
+            return fallback, math.cos(fallback), math.sin(fallback)
+    norm = math.sqrt(sin_t * sin_t + cos_t * cos_t)
+    if norm == 0.0:
+        return 0.0, 1.0, 0.0  # atan2(0, 0)
+    return math.atan2(sin_t, cos_t), cos_t / norm, sin_t / norm
 
 
 @njit(cache=True)
@@ -195,14 +202,18 @@ def _shoulder(
         cc0 = b0[0] * alpha + b1[0] * beta + ab0 * signed
         cc1 = b0[1] * alpha + b1[1] * beta + ab1 * signed
         cc2 = b0[2] * alpha + b1[2] * beta + ab2 * signed
-        t_b = _angle_about(b1[0], b1[1], b1[2], b2[0], b2[1], b2[2], cc0, cc1, cc2, False, 0.0)
-        t_a = _angle_about(b0[0], b0[1], b0[2], cc0, cc1, cc2, q0_, q1_, q2_, True, fallback0)
+        t_b, cos_b, sin_b = _angle_about(
+            b1[0], b1[1], b1[2], b2[0], b2[1], b2[2], cc0, cc1, cc2, False, 0.0
+        )
+        t_a, cos_a, sin_a = _angle_about(
+            b0[0], b0[1], b0[2], cc0, cc1, cc2, q0_, q1_, q2_, True, fallback0
+        )
         # subproblem 1 for the yaw: Rot(b1, -t_b) Rot(b0, -t_a) r_sh(x_perp) about b2
-        m0, m1, m2 = _rotate(b0, math.cos(t_a), -math.sin(t_a), mx0, mx1, mx2)
-        m0, m1, m2 = _rotate(b1, math.cos(t_b), -math.sin(t_b), m0, m1, m2)
+        m0, m1, m2 = _rotate(b0, cos_a, -sin_a, mx0, mx1, mx2)
+        m0, m1, m2 = _rotate(b1, cos_b, -sin_b, m0, m1, m2)
         t_c = _angle_about(
             b2[0], b2[1], b2[2], x_perp[0], x_perp[1], x_perp[2], m0, m1, m2, False, 0.0
-        )
+        )[0]
         all_in = True
         for j in range(3):
             angle = t_a if j == 0 else (t_b if j == 1 else t_c)
