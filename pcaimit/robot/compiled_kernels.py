@@ -9,7 +9,8 @@ bound by the call overhead of some 150 small array operations.
 The environment variable ``PCAIMIT_KERNELS`` chooses: ``numba`` (default; falls back to
 ``numpy`` when numba cannot be imported) or ``numpy``. numba is imported, and the kernels
 compiled or loaded from numba's on-disk cache, on first use, so ``import pcaimit`` does not
-pay for it.
+pay for it. The kernels release the GIL (``nogil=True``), so the threads of a task runner
+run them in parallel.
 """
 
 from __future__ import annotations

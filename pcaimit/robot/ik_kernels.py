@@ -225,7 +225,7 @@ def _shoulder(
         feasible[branch] = all_in
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def geometric_ik(
     p: NDArray[np.float64],
     ref: NDArray[np.float64],
@@ -371,7 +371,7 @@ def geometric_ik(
     return q, code, joint, value
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def inverse_augmented_jacobian_kernel(
     q: NDArray[np.float64],
     axes: NDArray[np.float64],

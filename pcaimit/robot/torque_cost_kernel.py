@@ -56,7 +56,7 @@ def _gradient(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trajectory_derivatives(
     q: NDArray[np.float64], dt: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -113,7 +113,7 @@ def _dot6(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rnea_adjoint(
     q: NDArray[np.float64],
     v: NDArray[np.float64],
@@ -327,7 +327,7 @@ def _derivative_transpose(x: NDArray[np.float64], dt: float) -> NDArray[np.float
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cost_gradient(
     q: NDArray[np.float64],
     dt: float,
