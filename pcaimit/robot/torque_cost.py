@@ -21,9 +21,17 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from pcaimit.robot.chain_dynamics import ChainDynamics
+from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 from pcaimit.robot.inverse_dynamics import derivative_matrix, trajectory_derivatives
 
-__all__ = ["TorqueCost", "quadrature_weights", "torque_cost", "torque_cost_gradient"]
+__all__ = [
+    "ChainDynamics",
+    "TorqueCost",
+    "quadrature_weights",
+    "torque_cost",
+    "torque_cost_gradient",
+]
 
 
 @dataclass(frozen=True)
@@ -58,7 +66,13 @@ def torque_cost(tau: NDArray[np.float64], dt: float) -> float:
 
 
 def torque_cost_gradient(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], dt: float
+    model: pin.Model,
+    data: pin.Data,
+    q: NDArray[np.float64],
+    dt: float,
+    *,
+    dynamics: ChainDynamics | None = None,
+    implementation: Backend | None = None,
 ) -> TorqueCost:
     """Eq. 3.4 and its gradient with respect to the joint trajectory.
 
@@ -66,11 +80,34 @@ def torque_cost_gradient(
         model, data: Pinocchio model of the arm and a data buffer for it.
         q: joint angles, shape ``(n_steps, nv)`` in [rad], C-contiguous, ``n_steps >= 3``.
         dt: sampling period in [s].
+        dynamics: the chain's constants; with them (and ``implementation`` ``"numba"``)
+            the products ``G_x`` come from the compiled kernel of
+            :mod:`pcaimit.robot.torque_cost_kernel`, else from Pinocchio's
+            ``computeRNEADerivatives`` at every sample.
+        implementation: ``"numba"`` or ``"numpy"``; default
+            :func:`pcaimit.robot.compiled_kernels.backend`.
 
     Returns:
         :class:`TorqueCost` with value, gradient ``(n_steps, nv)`` and torques.
     """
     n_steps, nv = q.shape
+    weights = quadrature_weights(n_steps, dt)
+    if dynamics is not None and (implementation or backend()) == "numba" and kernels():
+        from pcaimit.robot import torque_cost_kernel
+
+        value, gradient, tau = torque_cost_kernel.cost_gradient(
+            np.ascontiguousarray(q, dtype=np.float64),
+            float(dt),
+            weights,
+            dynamics.axes,
+            dynamics.origins,
+            dynamics.mass,
+            dynamics.com,
+            dynamics.inertia,
+            dynamics.gravity,
+            dynamics.armature,
+        )
+        return TorqueCost(value=value, gradient=gradient, torques=tau)
     v, a = trajectory_derivatives(q, dt)
     tau = np.empty_like(q)
     dq = np.empty((n_steps, nv, nv))
@@ -80,7 +117,6 @@ def torque_cost_gradient(
     for t in range(n_steps):
         dq[t], dv[t], da[t] = derivs(model, data, q[t], v[t], a[t])
         tau[t] = data.tau
-    weights = quadrature_weights(n_steps, dt)
     g = weights[:, None] * tau
     g_q = np.einsum("tij,ti->tj", dq, g)
     g_v = np.einsum("tij,ti->tj", dv, g)
