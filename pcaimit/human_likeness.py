@@ -25,7 +25,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import find_peaks
 
 from pcaimit.derivative import derivative
 from pcaimit.errors import ShapeError
@@ -122,6 +121,8 @@ def speed_peaks(v: ArrayLike, *, height: float = 0.1) -> int:
     A plateau counts once (:func:`scipy.signal.find_peaks`); a maximum at the first or last
     sample does not count as a peak.
     """
+    from scipy.signal import find_peaks  # imported here: scipy.signal takes 0.5-1.3 s
+
     x = np.asarray(v, dtype=np.float64)
     top = x.max()
     if not top > 0:

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline, make_smoothing_spline
 
 from pcaimit.errors import ShapeError, TooFewDemonstrationsError
 from pcaimit.validation import check_array, check_positive
@@ -71,6 +70,8 @@ def resample(y: ArrayLike, n_steps: int) -> NDArray[np.float64]:
     s_out = np.linspace(0.0, 1.0, n_steps)
     if arr.shape[0] == 2:
         return np.stack([np.interp(s_out, s_in, col) for col in arr.T], axis=1)
+    from scipy.interpolate import CubicSpline  # imported here: scipy.interpolate takes ~1 s
+
     out = CubicSpline(s_in, arr, axis=0, bc_type="not-a-knot")(s_out)
     out[0], out[-1] = arr[0], arr[-1]
     return np.asarray(out, dtype=np.float64)
@@ -147,6 +148,8 @@ def smooth(y: ArrayLike, dt: float, *, lam: float | None = None) -> NDArray[np.f
     check_positive(dt, "dt")
     if arr.shape[0] < 5:
         raise ShapeError(f"y: smoothing needs at least 5 frames, got {arr.shape[0]}")
+    from scipy.interpolate import make_smoothing_spline
+
     t = np.arange(arr.shape[0]) * dt
     if lam is not None:  # one spline solve for all columns (15x faster for 15 markers)
         return np.asarray(make_smoothing_spline(t, arr, lam=lam, axis=0)(t), dtype=np.float64)

@@ -14,7 +14,17 @@ EXIT_INFEASIBLE = 1
 
 
 def generate_command(args: argparse.Namespace) -> int:
-    """Generate, print one line about the motion and where it was written."""
+    """Generate, print one line about the motion and where it was written.
+
+    One or two motions take about a millisecond with the numpy path of the IK and the
+    torque cost, while loading the compiled kernels costs a fresh process 0.8 s (numba's
+    import and its disk cache) and 36 s on the first use after an install: unless
+    ``PCAIMIT_KERNELS`` says otherwise, this command uses the numpy path (same results to
+    1e-10, :mod:`pcaimit.robot.compiled_kernels`).
+    """
+    import os
+
+    os.environ.setdefault("PCAIMIT_KERNELS", "numpy")
     import numpy as np
 
     from pcaimit.database import MotionDatabase, write_motion_csv
