@@ -6,6 +6,8 @@ first re-plan at a new ``t_c``) for the ridge basis (the thesis); for the gaussi
 (issue 10) the start/goal conditioning mean (gains precomputed per constraint pattern),
 ``generate`` (start, goal, zero velocities), a batch of 10,000, the posterior ``std``
 (cached per pattern: warm; and the first call for a new pattern: cold) and one sample;
+the batch also with start/goal velocities (the at-rest batch leaves the velocity columns
+of the gain out);
 and, in the same process, one motion of a DMP and a ProMP from ``movement_primitives``
 (when installed) on the same 201-step x 4-dim data, ProMP's conditioning with its mean
 and with its variance. OpenBLAS runs on one thread (the problems are tiny; see
@@ -17,6 +19,7 @@ and with its variance. OpenBLAS runs on one thread (the problems are tiny; see
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -58,6 +61,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=200)
     args = parser.parse_args()
+    load_start = os.getloadavg()
     import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
     from pcaimit.comparison.threads import limit_blas_threads
@@ -143,6 +147,18 @@ def main() -> None:
             "<= 10 ms",
         )
     )
+    svs = rng.normal(0, 0.05, (10_000, N_DIMS))
+    gvs = rng.normal(0, 0.05, (10_000, N_DIMS))
+    rows.append(
+        (
+            "gaussian generate_batch (10,000, vels, out=)",
+            median_time(
+                lambda: gauss.generate_batch(starts, goals, svs, gvs, out=buffer),
+                max(5, args.repeats // 20),
+            ),
+            "",
+        )
+    )
     rows.append(
         (
             "gaussian condition(...).std (warm)",
@@ -211,7 +227,13 @@ def main() -> None:
             )
         )
     ref = rows[0][1]
+    load_end = os.getloadavg()
     print(f"MotionBasis speed, {N_STEPS} steps x {N_DIMS} dims, median of repeated runs")
+    print(
+        "load average (1, 5, 15 min): "
+        f"start {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, "
+        f"end {load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f} (2 cores)"
+    )
     print(f"{'operation':45s} {'median':>12s} {'x pcaimit generate':>19s}  target")
     for name, sec, target in rows:
         shown = f"{sec * 1e6:10.1f} us" if sec < 1e-3 else f"{sec * 1e3:10.2f} ms"

@@ -27,12 +27,13 @@ from pcaimit.reconstruction.trajectory_distribution import (
     TrajectoryDistribution,
 )
 
-__all__ = ["ALL_ENDS", "PriorConditioner"]
+__all__ = ["ALL_ENDS", "BATCH_BLOCK", "PriorConditioner"]
 
 #: The pattern of ``generate``: start, goal and both velocities, exact.
 ALL_ENDS = ConstraintPattern(start=True, goal=True, start_vel=True, goal_vel=True)
 
-_ALL = (True, True, True, True)
+#: Targets per matrix product in :meth:`PriorConditioner.mean_batch`.
+BATCH_BLOCK = 512
 #: Two condition times closer than this fraction of ``T`` are the same time.
 _SAME_TIME = 1e-9
 
@@ -64,9 +65,13 @@ class PriorConditioner:
         for arr in (self.K, self.F):
             arr.setflags(write=False)
         self._gains: dict[ConstraintPattern, ConditionedGains] = {}
-        self._ends: dict[tuple[bool, bool, bool, bool], ConditionedGains] = {}
+        self._ends: dict[
+            tuple[bool, bool, bool, bool],
+            tuple[ConditionedGains, NDArray[np.float64], NDArray[np.float64], tuple[int, int]],
+        ] = {}
+        self._all: ConditionedGains | None = None
         self._shape = (prior.n_steps, prior.n_dims)
-        self._batch: NDArray[np.float64] | None = None
+        self._batch: dict[bool, NDArray[np.float64]] = {}
 
     @property
     def duration(self) -> float:
@@ -100,8 +105,8 @@ class PriorConditioner:
             SingularBoundaryError: the conditions are degenerate for the prior.
         """
         n = self.prior.n_dims
-        if not via and isinstance(tol, int | float) and tol == 0:
-            fast = self._condition_ends(start, goal, start_vel, goal_vel)
+        if type(via) is tuple and not via and type(tol) in (float, int) and tol == 0:
+            fast = self.condition_ends(start, goal, start_vel, goal_vel)
             if fast is not None:
                 return fast
         try:
@@ -175,7 +180,7 @@ class PriorConditioner:
         c.setflags(write=False)
         return TrajectoryDistribution(mean=mean, values=c, gains=g)
 
-    def _condition_ends(
+    def condition_ends(
         self,
         start: ArrayLike | None,
         goal: ArrayLike | None,
@@ -184,23 +189,50 @@ class PriorConditioner:
     ) -> TrajectoryDistribution | None:
         """Exact end conditions only: the common case, without the general bookkeeping.
 
-        Returns None when the input needs the general path (to raise its error).
+        The given values and a unit row ``e_0`` are stacked into ``c'`` of shape
+        ``(n_given + 1, n_dims)``; the mean is the single product ``vec(c') @ H`` with
+        ``H = [G^T; a e_0^T]`` (the offset folded in, :meth:`_ends_gain`), so one call
+        costs one array construction, a finiteness check on Python floats and one
+        BLAS mat-vec.
+
+        Returns:
+            the posterior, or None when the input needs the general path (to raise its
+            error: a wrong shape, a non-number, NaN or inf, or a value so large that the
+            sum of the values overflows).
         """
         key = (start is not None, goal is not None, start_vel is not None, goal_vel is not None)
-        given = [v for v in (start, goal, start_vel, goal_vel) if v is not None]
+        entry = self._ends.get(key)
+        if entry is None:
+            entry = self._ends_gain(key)
+        gains, H, unit, shape = entry
+        given = tuple(v for v in (start, goal, start_vel, goal_vel) if v is not None)
         try:
-            c = np.array(given, dtype=np.float64)
+            c = np.array((*given, unit), dtype=np.float64)
         except (TypeError, ValueError):
             return None
-        if c.shape != (len(given), self.prior.n_dims) or not math.isfinite(c.sum()):
+        # a sum over Python floats is finite exactly when every value is (barring overflow)
+        if c.shape != shape or not math.isfinite(sum(c.ravel().tolist())):
             return None
-        g = self._ends.get(key)
-        if g is None:
-            g = self.gains(ConstraintPattern(*key))
-            self._ends[key] = g
-        c = c.reshape(-1)
-        mean = (g.offset + g.gain @ c).reshape(self._shape)
-        return TrajectoryDistribution(mean=mean, values=c, gains=g)
+        mean = np.dot(c.ravel(), H).reshape(self._shape)  # np.dot: less dispatch than @
+        return TrajectoryDistribution(mean=mean, values=c[:-1].ravel(), gains=gains)
+
+    def _ends_gain(
+        self, key: tuple[bool, bool, bool, bool]
+    ) -> tuple[ConditionedGains, NDArray[np.float64], NDArray[np.float64], tuple[int, int]]:
+        """Gains of an end pattern and ``H = [G^T; a e_0^T; 0]``, ``(n_cond + n_dims, N)``."""
+        n = self.prior.n_dims
+        gains = self.gains(ConstraintPattern(*key))
+        n_cond = gains.gain.shape[1]
+        H = np.zeros((n_cond + n, gains.gain.shape[0]))
+        H[:n_cond] = gains.gain.T
+        H[n_cond] = gains.offset
+        unit = np.zeros(n)
+        unit[0] = 1.0
+        for arr in (H, unit):
+            arr.setflags(write=False)
+        entry = (gains, H, unit, (n_cond // n + 1, n))
+        self._ends[key] = entry
+        return entry
 
     def _check_distinct_times(
         self, kind: str, bucket: list[tuple[float, str, NDArray[np.float64]]]
@@ -222,28 +254,63 @@ class PriorConditioner:
         Returns:
             shape ``(n_steps, n_dims)``.
         """
-        g = self._ends.get(_ALL)
+        g = self._all
         if g is None:
-            g = self._ends[_ALL] = self.gains(ALL_ENDS)
+            g = self._all = self.gains(ALL_ENDS)
         return (g.offset + g.gain @ d.reshape(-1)).reshape(self._shape)
 
     def mean_batch(
-        self, d: NDArray[np.float64], out: NDArray[np.float64] | None = None
+        self,
+        starts: NDArray[np.float64],
+        goals: NDArray[np.float64],
+        start_vels: NDArray[np.float64] | None,
+        goal_vels: NDArray[np.float64] | None,
+        out: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """Means for rows ``(n_targets, 4, n_dims)``; shape ``(n_targets, n_steps, n_dims)``.
+        """Means of ``generate`` for many targets, shape ``(n_targets, n_steps, n_dims)``.
 
-        One matrix product ``[d, 1] @ [G^T; a]`` (the offset folded in as a last row),
-        written into ``out`` when given (C-contiguous, ``(n_targets, n_steps, n_dims)``):
-        reusing it saves the page faults of a fresh 64 MB result per 10,000 motions.
+        Args:
+            starts, goals: shape ``(n_targets, n_dims)``, validated by the caller.
+            start_vels, goal_vels: the same or None (at rest).
+            out: C-contiguous float64 ``(n_targets, n_steps, n_dims)`` to write into;
+                reusing it saves the page faults of a fresh 64 MB result per 10,000
+                motions.
+
+        The means are the rows of ``[d, 1] @ H`` with ``H = [G^T; a]`` of the pattern
+        "start, goal and both velocities" (the offset folded in as a last row). When
+        both velocity arrays are None (at rest) the velocity columns of ``G``, which
+        multiply zeros, are left out: 2 ``n_dims + 1`` instead of 4 ``n_dims + 1``
+        columns, about half the arithmetic, the same posterior mean (to rounding). The
+        product runs in blocks of :data:`BATCH_BLOCK` targets, measured faster than one
+        large product (``benchmarks/bench_reconstruction.py``).
         """
-        if self._batch is None:
-            g = self.gains(ALL_ENDS)
-            self._batch = np.ascontiguousarray(np.vstack([g.gain.T, g.offset[None, :]]))
-        n = d.shape[0]
-        rows = np.empty((n, d[0].size + 1))
-        rows[:, :-1] = d.reshape(n, -1)
+        n_dims = self.prior.n_dims
+        n = starts.shape[0]
+        rest = start_vels is None and goal_vels is None
+        H = self._batch_gain(rest)
+        rows = np.empty((n, H.shape[0]))
+        rows[:, :n_dims] = starts
+        rows[:, n_dims : 2 * n_dims] = goals
+        if not rest:
+            for col, vel in ((2, start_vels), (3, goal_vels)):
+                rows[:, col * n_dims : (col + 1) * n_dims] = 0.0 if vel is None else vel
         rows[:, -1] = 1.0
-        if out is None:
-            return (rows @ self._batch).reshape(n, *self._shape)
-        np.matmul(rows, self._batch, out=out.reshape(n, -1))
-        return out
+        result = np.empty((n, *self._shape)) if out is None else out
+        flat = result.reshape(n, -1)
+        for a in range(0, n, BATCH_BLOCK):
+            b = min(a + BATCH_BLOCK, n)
+            np.matmul(rows[a:b], H, out=flat[a:b])
+        return result
+
+    def _batch_gain(self, rest: bool) -> NDArray[np.float64]:
+        """``H`` of :meth:`mean_batch`, shape ``(n_cols + 1, n_steps * n_dims)`` (cached)."""
+        H = self._batch.get(rest)
+        if H is None:
+            g = self._all
+            if g is None:
+                g = self._all = self.gains(ALL_ENDS)
+            cols = 2 * self.prior.n_dims if rest else g.gain.shape[1]
+            H = np.ascontiguousarray(np.vstack([g.gain[:, :cols].T, g.offset[None, :]]))
+            H.setflags(write=False)
+            self._batch[rest] = H
+        return H

@@ -319,11 +319,17 @@ class MotionBasis:
             SingularBoundaryError: more or more dependent exact conditions than the prior
                 can meet.
         """
-        if self._conditioner is None:
+        conditioner = self._conditioner
+        if conditioner is None:
             raise InvalidValueError(
                 "condition: this basis has no gaussian prior; fit it with prior='gaussian'"
             )
-        return self._conditioner.condition(start, goal, start_vel, goal_vel, via, tol)
+        if type(via) is tuple and not via and type(tol) is float and tol == 0.0:
+            # exact end conditions: gains precomputed per pattern, one mat-vec
+            fast = conditioner.condition_ends(start, goal, start_vel, goal_vel)
+            if fast is not None:
+                return fast
+        return conditioner.condition(start, goal, start_vel, goal_vel, via, tol)
 
     def generate(
         self,
@@ -396,14 +402,10 @@ class MotionBasis:
         s = check_array(starts, "starts", ("n_targets", "n_dims"), sizes=sizes)
         g = check_array(goals, "goals", ("n_targets", "n_dims"), sizes=sizes)
         n = s.shape[0]
-        d = np.empty((n, 4, self.n_dims))
-        d[:, 0] = s
-        d[:, 1] = g
-        for col, vel, name in ((2, start_vels, "start_vels"), (3, goal_vels, "goal_vels")):
-            if vel is None:
-                d[:, col] = 0.0
-            else:
-                d[:, col] = check_array(vel, name, ("n_targets", "n_dims"), sizes=sizes)
+        vels = [
+            None if vel is None else check_array(vel, name, ("n_targets", "n_dims"), sizes=sizes)
+            for vel, name in ((start_vels, "start_vels"), (goal_vels, "goal_vels"))
+        ]
         if self._conditioner is not None:
             if out is not None and (
                 out.shape != (n, self.n_steps, self.n_dims)
@@ -414,7 +416,12 @@ class MotionBasis:
                     f"out: expected a C-contiguous float64 array of shape "
                     f"({n}, {self.n_steps}, {self.n_dims}), got {out.shape} {out.dtype}"
                 )
-            return self._conditioner.mean_batch(d, out)
+            return self._conditioner.mean_batch(s, g, vels[0], vels[1], out)
+        d = np.empty((n, 4, self.n_dims))
+        d[:, 0] = s
+        d[:, 1] = g
+        for col, vel in ((2, vels[0]), (3, vels[1])):
+            d[:, col] = 0.0 if vel is None else vel
         if out is not None:
             raise InvalidValueError("out: only a gaussian basis writes into out")
         op = self.operator(lam=lam_v, correction=corr, n_components=n_components)

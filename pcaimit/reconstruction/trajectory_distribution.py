@@ -224,10 +224,37 @@ class ConditionedGains:
         """Posterior standard deviation, shape ``(n_steps, n_dims)`` in [unit].
 
         ``diag(Sigma_post) = diag(Sigma) - sum_j G_ij (Sigma C^T)_ij``.
+
+        Where this difference cancels (posterior variance below ``1e-6`` of the prior's:
+        at and next to exactly conditioned samples) its rounding error, about
+        ``cond(C Sigma C^T) eps`` of the prior variance, would show as a std of
+        ``1e-8``-``1e-7`` of the prior std; those entries are recomputed in the
+        Joseph form ``a_i Sigma a_i^T + sum_j G_ij^2 r_j`` with ``a_i = e_i - G_i C``,
+        a sum of non-negative terms that is exact to rounding.
         """
         prior = self.prior
-        prior_var = np.sum(prior.factor**2, axis=1) + np.repeat(np.diag(self.K), prior.n_dims)
+        U = prior.factor
+        prior_var = np.sum(U**2, axis=1) + np.repeat(np.diag(self.K), prior.n_dims)
         var = prior_var - np.sum(self.gain * self.cov_C, axis=1)
+        low = np.flatnonzero(var < 1e-6 * prior_var)
+        if low.size:
+            G = self.gain[low]
+            m = np.arange(low.size)
+            A = -(G @ self.C)  # rows a_i, shape (m, N)
+            A[m, low] += 1.0
+            CU = self.C @ U
+            AU = U[low] - G @ CU
+            # rows of A (K ⊗ I) = (K ⊗ I)[low] - G ((K ⊗ I) C^T)^T, (K ⊗ I) C^T from cov_C
+            KC = self.cov_C - U @ CU.T
+            t, k = np.divmod(low, prior.n_dims)
+            K_rows = np.zeros((low.size, prior.n_steps, prior.n_dims))
+            K_rows[m, :, k] = self.K[t]
+            AK = K_rows.reshape(low.size, -1) - G @ KC.T
+            var[low] = (
+                np.sum(AU**2, axis=1)
+                + np.sum(AK * A, axis=1)
+                + np.sum(self.gain[low] ** 2 * self.noise, axis=1)
+            )
         out = np.sqrt(np.maximum(var, 0.0)).reshape(prior.n_steps, prior.n_dims)
         out.setflags(write=False)
         return out
