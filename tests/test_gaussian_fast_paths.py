@@ -106,3 +106,22 @@ def test_std_is_zero_at_exact_samples_and_matches_the_dense_form(basis, demos):
     # can fail: with a tolerance the conditioned samples keep a std
     loose = basis.condition(start, goal, np.zeros(4), np.zeros(4), via=via, tol=1e-4)
     assert loose.std[[0, 50, 150, -1]].min() > 1e-6
+
+
+@pytest.mark.parametrize("n_dims", [2, 3])
+def test_no_condition_is_the_prior_and_one_end_is_exact(rng, n_dims):
+    Y = np.cumsum(rng.normal(0.0, 0.01, (5, 101, n_dims)), axis=1)
+    basis = MotionBasis.fit(Y, DT, prior="gaussian")
+    prior = basis.gaussian
+    assert prior is not None
+    free = basis.condition()
+    assert free.values.shape == (0,)
+    np.testing.assert_array_equal(free.mean, prior.mean)
+    var = np.diag(prior.covariance()).reshape(101, n_dims)
+    np.testing.assert_allclose(free.std**2, var, rtol=1e-12, atol=0)
+    start = Y[0, 0] + 0.01
+    one = basis.condition(start)
+    np.testing.assert_allclose(one.mean[0], start, atol=1e-12)
+    np.testing.assert_allclose(one.mean, basis.condition(start, via=[]).mean, atol=1e-15)
+    # can fail: conditioning the start moves the mean away from the prior's
+    assert np.abs(one.mean - prior.mean).max() > 1e-3

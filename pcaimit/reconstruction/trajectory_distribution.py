@@ -197,7 +197,7 @@ class ConditionedGains:
         U = prior.factor
         n_cond = C.shape[0]
         smooth = K @ C.T.reshape(prior.n_steps, prior.n_dims * n_cond)  # (K ⊗ I) C^T
-        cov_C = U @ (C @ U).T + smooth.reshape(-1, n_cond)
+        cov_C = U @ (C @ U).T + smooth.reshape(prior.n_steps * prior.n_dims, n_cond)
         gram = C @ cov_C + np.diag(noise)
         gram = 0.5 * (gram + gram.T)
         scale = float(np.max(np.diag(gram))) if n_cond else 1.0
