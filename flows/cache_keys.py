@@ -28,6 +28,8 @@ from prefect.locking.filesystem import FileSystemLockManager
 import pcaimit
 from pcaimit.robot import Arm
 
+from .result_codec import ProjectSerializer
+
 __all__ = [
     "CACHED",
     "CONTENT",
@@ -45,11 +47,11 @@ _HERE = Path(__file__).resolve().parent
 @lru_cache(maxsize=1)
 def code_version() -> str:
     """``"<pcaimit version>+<12 hex digits>"``: the version and a hash of the sources that
-    produce cached results (``pcaimit/**/*.py``, this module and the task bodies; relative
-    path, then content)."""
+    produce cached results (``pcaimit/**/*.py``, this module, the task bodies and the result
+    codec; relative path, then content)."""
     h = hashlib.sha256()
     sources = {f"pcaimit/{p.relative_to(_PCAIMIT).as_posix()}": p for p in _PCAIMIT.rglob("*.py")}
-    for name in ("tasks.py", "cache_keys.py"):
+    for name in ("tasks.py", "cache_keys.py", "result_codec.py"):
         sources[f"pcaimit_flows/{name}"] = _HERE / name
     for rel in sorted(sources):
         h.update(f"{rel}\0".encode())
@@ -152,10 +154,13 @@ def locking_policy(lock_dir: Path) -> ContentKey:
     )
 
 
-#: Task options of every cached task: the content key, results kept, never expiring (the
-#: flow adds the locks of its result store, :func:`locking_policy`).
+#: Task options of every cached task: the content key, results kept, never expiring, in
+#: the project's own format (:class:`~pcaimit_flows.result_codec.ProjectSerializer`, no
+#: pickle); the flow adds its signed result store and the store's locks
+#: (:func:`pcaimit_flows.signed_results.store_options`, :func:`locking_policy`).
 CACHED: dict[str, Any] = {
     "cache_policy": CONTENT,
     "persist_result": True,
     "cache_expiration": None,
+    "result_serializer": ProjectSerializer(),
 }

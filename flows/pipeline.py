@@ -43,6 +43,7 @@ from .cache_keys import locking_policy
 from .config import PipelineConfig
 from .environment import result_store
 from .progress import current_observer
+from .signed_results import store_options
 from .tasks import (
     PrefectMap,
     condition_sets_task,
@@ -119,7 +120,8 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
     observer = current_observer()
     store = (config.store or result_store()).resolve()
     opts: dict[str, Any] = {
-        "result_storage": store,
+        # signed records of the project's own types, no pickle (signed_results)
+        **store_options(store),
         # two runs in one folder compute each task once: the second waits for the lock
         "cache_policy": locking_policy(store / ".locks"),
     }

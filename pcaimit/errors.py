@@ -32,6 +32,7 @@ __all__ = [
     "NameNotFoundError",
     "OutputError",
     "PcaimitError",
+    "ResultRecordError",
     "RetargetingError",
     "RobotFormatError",
     "ShapeError",
@@ -340,6 +341,11 @@ class MarkerMapFormatError(_FileFieldError):
 
 class RobotFormatError(_FileFieldError):
     """A robot JSON file is unreadable or has a missing, unknown or malformed field."""
+
+
+class ResultRecordError(_FileFieldError):
+    """A cached task result is not a signed record of the project's own serializer (planted,
+    edited, moved, written by another version), or the result-store key is unusable."""
 
 
 class TargetOutsideWorkspaceError(PcaimitError, ValueError):

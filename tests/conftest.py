@@ -45,6 +45,8 @@ def pytest_configure(config: pytest.Config) -> None:
         "DO_NOT_TRACK": "true",
         "MLFLOW_DISABLE_TELEMETRY": "true",
         "PREFECT_LOGGING_LEVEL": "WARNING",
+        # the HMAC key of the result stores, not the user's own
+        "PCAIMIT_RESULT_KEY_FILE": str(_SESSION_HOME / "result-store.key"),
     }.items():
         os.environ[key] = value
     os.environ.pop("PREFECT_API_URL", None)
