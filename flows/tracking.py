@@ -29,6 +29,7 @@ from pcaimit.human_likeness import HumanLikenessSummary
 from pcaimit.robot import Arm
 
 from .cache_keys import code_version
+from .stale_runs import mark_stale_runs, process_tags
 from .tracking_context import context_tags, demonstrations_input, now_ms
 
 if TYPE_CHECKING:
@@ -119,17 +120,20 @@ class RunTracker:
     ) -> RunTracker:
         """Create the run in experiment ``pcaimit-<case>``: a readable, distinct name
         (:func:`_run_name`), the context tags (:func:`context_tags`), the parameters
-        (``task_runner``: the class name of the flow's task runner), the capture ``files``
+        (``task_runner``: the class name of the flow's task runner), the owning process
+        (:func:`~pcaimit_flows.stale_runs.process_tags`; runs of dead processes of this
+        host are first marked KILLED), the capture ``files``
         as its dataset input (:func:`demonstrations_dataset`), and, if
         ``config.system_metrics``, MLflow's system metrics (CPU, memory) every 10 s."""
         uri = tracking_uri or default_tracking_uri()
         client = MlflowClient(tracking_uri=uri)
+        mark_stale_runs(client)  # runs of killed processes: KILLED, not RUNNING forever
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)
         ev = config.evolution
         run = client.create_run(
             exp,
             run_name=_run_name(client, exp, config),
-            tags=context_tags({"case": config.name, "task_runner": task_runner}),
+            tags=context_tags({"case": config.name, "task_runner": task_runner, **process_tags()}),
         )
         params = {
             "case": config.name,

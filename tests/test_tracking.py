@@ -177,3 +177,36 @@ def test_system_metrics_are_off_by_default_and_stop_with_the_run(store, tmp_path
     assert thread is not None and thread.is_alive()
     tracker.fail(RuntimeError("stop"))
     assert tracker.monitor is None and not thread.is_alive()
+
+
+def _dead_pid() -> int:
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_the_next_run_marks_runs_of_dead_processes_killed(store, tmp_path):
+    from pcaimit_flows.stale_runs import HOST_TAG, PID_TAG, START_TAG, process_tags
+
+    client = MlflowClient(store)
+    exp = client.create_experiment("pcaimit-table")
+    here = socket.gethostname()
+    dead = client.create_run(exp, tags={HOST_TAG: here, PID_TAG: str(_dead_pid())})
+    reused = client.create_run(
+        exp, tags={HOST_TAG: here, PID_TAG: str(os.getpid()), START_TAG: "1"}
+    )
+    alive = client.create_run(exp, tags=process_tags())
+    elsewhere = client.create_run(exp, tags={HOST_TAG: "other-host", PID_TAG: "1"})
+    untagged = client.create_run(exp)
+    files = sorted(TABLE.glob("*.c3d"))[:1]
+    new = _start(store, tmp_path, files)
+    status = {r: client.get_run(r.info.run_id).info.status for r in (dead, reused, alive)}
+    assert status[dead] == "KILLED" and status[reused] == "KILLED", status
+    assert status[alive] == "RUNNING"
+    for run in (elsewhere, untagged):
+        assert client.get_run(run.info.run_id).info.status == "RUNNING"
+    tags = client.get_run(dead.info.run_id).data.tags
+    assert tags["error_type"] == "ProcessDied" and "ended without ending this run" in tags["error"]
+    own = client.get_run(new.run_id).data.tags
+    assert own[PID_TAG] == str(os.getpid()) and own[HOST_TAG] == here and own[START_TAG]
+    new.fail(RuntimeError("x"))
