@@ -27,7 +27,7 @@ from scipy.interpolate import CubicSpline, make_smoothing_spline
 from pcaimit.errors import ShapeError, TooFewDemonstrationsError
 from pcaimit.validation import check_array, check_positive
 
-__all__ = ["TimeNormalised", "normalise_time", "resample", "smooth"]
+__all__ = ["TimeNormalised", "normalise_time", "periods", "resample", "smooth"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,31 @@ def resample(y: ArrayLike, n_steps: int) -> NDArray[np.float64]:
     return np.asarray(out, dtype=np.float64)
 
 
+def periods(dt: float | Sequence[float], n: int) -> NDArray[np.float64]:
+    """The sampling period of each of ``n`` demonstrations, shape ``(n,)`` in [s].
+
+    Args:
+        dt: one period for all, or a sequence of exactly ``n``.
+
+    Raises:
+        ShapeError: a sequence of another length than ``n`` (or not 1-D).
+        InvalidValueError: a period that is not finite and positive (names ``dt[i]``).
+    """
+    try:
+        arr = np.asarray(dt, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError(f"dt: expected a number or one per demonstration, got {dt!r}") from None
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+        raise ShapeError(
+            f"dt: {arr.shape[0] if arr.ndim == 1 else arr.shape} periods for {n} "
+            "demonstrations; give one for all or one per demonstration"
+        )
+    dts = np.broadcast_to(arr, (n,)).copy()
+    for i, d in enumerate(dts):
+        check_positive(d, f"dt[{i}]" if arr.ndim == 1 else "dt")
+    return dts
+
+
 def normalise_time(
     trajectories: Sequence[ArrayLike],
     dt: float | Sequence[float],
@@ -109,9 +134,7 @@ def normalise_time(
             )
         if arr.shape[0] < 2:
             raise ShapeError(f"trajectories[{i}]: need at least 2 frames, got {arr.shape[0]}")
-    dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (len(arrays),)).copy()
-    for i, d in enumerate(dts):
-        check_positive(d, f"dt[{i}]")
+    dts = periods(dt, len(arrays))
     durations = np.array([(a.shape[0] - 1) * d for a, d in zip(arrays, dts, strict=True)])
     mean_duration = float(durations.mean())
     grid_duration = mean_duration if duration is None else check_positive(duration, "duration")

@@ -39,6 +39,24 @@ from pcaimit.workspace.regions import Box, Workspace
 __all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
 
 
+def _check_q_E(q_E: Any) -> float | None:
+    """``q_E`` as a float (or ``None``: chosen from the cluster).
+
+    Raises:
+        InvalidValueError: not a finite number (names ``q_E`` and the value).
+    """
+    if q_E is None:
+        return None
+    if isinstance(q_E, bool) or not isinstance(q_E, int | float | np.integer | np.floating):
+        raise InvalidValueError(
+            f"q_E: expected the elbow elevation angle in [rad] or None, got {q_E!r}"
+        )
+    value = float(q_E)
+    if not np.isfinite(value):
+        raise InvalidValueError(f"q_E: expected a finite angle in [rad], got {q_E!r}")
+    return value
+
+
 class ClusterLookup(NamedTuple):
     """The cluster used for a target.
 
@@ -222,8 +240,9 @@ class MotionDatabase:
             :class:`Motion`.
         """
         xyz = check_array(target_xyz, "target_xyz", (3,))
+        q_E = _check_q_E(q_E)
         cluster, outside = self.cluster_for(xyz, nearest=nearest)
-        q_goal = self._q_E(cluster, xyz) if q_E is None else float(q_E)
+        q_goal = self._q_E(cluster, xyz) if q_E is None else q_E
         p0 = self.start if start is None else check_array(start, "start", (4,))
         goal = np.append(xyz, q_goal)
         basis = cluster.basis
@@ -256,8 +275,9 @@ class MotionDatabase:
         """Continue ``motion`` from ``t_c`` to a new target (Eq. 2.13) with the new
         target's cluster; position and velocity stay continuous at ``t_c``."""
         xyz = check_array(new_target_xyz, "new_target_xyz", (3,))
+        q_E = _check_q_E(q_E)
         cluster, outside = self.cluster_for(xyz, nearest=nearest)
-        q_goal = self._q_E(cluster, xyz) if q_E is None else float(q_E)
+        q_goal = self._q_E(cluster, xyz) if q_E is None else q_E
         goal = np.append(xyz, q_goal)
         basis = cluster.basis
         if self.online.prior == "gaussian":

@@ -472,6 +472,15 @@ class MotionBasis:
                 f"[{self.dt:g}, {(self.n_steps - 4) * self.dt:g}] s (motion spans "
                 f"0..{self.duration:g} s)"
             )
+        # the motion before t_c is kept as it is (and its start conditions a gaussian
+        # prior): it must be finite; the samples at c - 1..c + 1 are named below
+        head = traj[: max(c - 1, 0)]
+        if not np.isfinite(head).all():
+            i = int(np.argmax(~np.isfinite(head).all(axis=1)))
+            raise InvalidValueError(
+                f"y: contains NaN or inf at sample {i} (t = {i * self.dt:g} s), before "
+                f"t_c = {tc:g} s; the motion up to t_c is kept and must be finite"
+            )
         # NaN or inf around t_c shows in y(t_c) or in the velocity (from y[c - 1], y[c + 1])
         d = boundary_rows(
             traj[c],

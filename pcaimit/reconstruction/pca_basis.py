@@ -29,7 +29,7 @@ from pcaimit.errors import (
     ShapeError,
     TooFewDemonstrationsError,
 )
-from pcaimit.time_normalisation import normalise_time, smooth
+from pcaimit.time_normalisation import normalise_time, periods, smooth
 from pcaimit.validation import check_array, check_positive
 
 __all__ = ["PcaFit", "PreparedDemonstrations", "pca_per_dimension", "prepare_demonstrations"]
@@ -131,6 +131,10 @@ def prepare_demonstrations(
         arr = check_array(Y, "Y", ("n_demos", "n_steps", "n_dims"))
         step = check_positive(dt, "dt")
         demos = list(arr)
+        if len(demos) < 2:
+            raise TooFewDemonstrationsError(
+                f"Y: a basis needs at least 2 demonstrations, got shape {arr.shape}"
+            )
     else:
         if isinstance(Y, np.ndarray) and Y.ndim != 3:
             raise ShapeError(
@@ -138,10 +142,14 @@ def prepare_demonstrations(
                 f"arrays, got an array of shape {Y.shape}"
             )
         demos = [check_array(y, f"Y[{i}]", (None, None)) for i, y in enumerate(Y)]  # type: ignore[arg-type]
-        step = float(np.mean(np.atleast_1d(np.asarray(dt, dtype=np.float64))))
+        if len(demos) < 2:
+            raise TooFewDemonstrationsError(
+                f"Y: a basis needs at least 2 demonstrations, got {len(demos)}"
+            )
+        step = float(np.mean(periods(dt, len(demos))))
     if smoothing is not None:
         lam = None if smoothing == "gcv" else check_positive(smoothing, "smoothing")
-        dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (len(demos),))
+        dts = periods(dt, len(demos))
         demos = [smooth(y, float(d), lam=lam) for y, d in zip(demos, dts, strict=True)]
     if isinstance(Y, np.ndarray) and Y.ndim == 3 and n_steps is None and duration is None:
         out = np.stack(demos)

@@ -419,12 +419,16 @@ class Arm:
 
         Returns:
             joint angles, shape ``(..., 7)`` in [rad], within the joint limits; the wrist
-            joints are held at their :attr:`rest_posture` values.
+            joints are held at their :attr:`rest_posture` values. No targets (``(0, 4)``,
+            ``(n, 0, 4)``) give an empty result of that shape (``(0, 7)``, ``(n, 0, 7)``).
 
         Raises:
             UnreachableTargetError: some target is too far, too close or needs a joint
                 beyond its limit; ``frames`` and ``reasons`` list every such frame.
         """
+        if np.shape(p)[:-1] and 0 in np.shape(p)[:-1]:
+            p = _check_last(p, "p", 4)
+            return np.empty((*p.shape[:-1], N_ARM_JOINTS))
         p, sol = self._solve(p, q_ref, continuous)
         if not sol.ok.all():
             raise unreachable_error(p, sol, self._joint_names, self._lower, self._upper, self.reach)
@@ -433,7 +437,10 @@ class Arm:
     def reachable(
         self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True
     ) -> NDArray[np.bool_]:
-        """Which targets :meth:`ik` can reach within the limits, shape ``p.shape[:-1]``."""
+        """Which targets :meth:`ik` can reach within the limits, shape ``p.shape[:-1]``
+        (empty for no targets)."""
+        if np.shape(p)[:-1] and 0 in np.shape(p)[:-1]:
+            return np.empty(_check_last(p, "p", 4).shape[:-1], dtype=bool)
         p, sol = self._solve(p, q_ref, continuous)
         return sol.ok.reshape(p.shape[:-1])
 
