@@ -36,6 +36,7 @@ import json
 import logging
 import os
 import secrets
+import time
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -207,6 +208,21 @@ class SignedFileSystem(LocalFileSystem):
         return str(self._signed(self._resolve_path(path), content))
 
 
+def _save(storage: SignedFileSystem, name: str, attempts: int = 8) -> None:
+    """Save ``storage`` as ``name``; two runs starting together on one Prefect database
+    race to register the block type and the document, the loser tries again."""
+    from prefect.exceptions import ObjectAlreadyExists
+
+    for attempt in range(attempts):
+        try:
+            storage.save(name, overwrite=True, _sync=True)  # type: ignore[call-arg]
+            return
+        except ObjectAlreadyExists:
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.05 * (attempt + 1))
+
+
 def block_name(store: Path) -> str:
     """Name of the saved storage block of ``store``: ``pcaimit-results-<12 hex digits>``
     (a hash of its absolute path)."""
@@ -227,5 +243,5 @@ def store_options(store: Path, key_path: Path | None = None) -> dict[str, Any]:
         basepath=str(Path(store).resolve()),
         key_path=None if key_path is None else str(key_path),
     )
-    storage.save(block_name(store), overwrite=True, _sync=True)  # type: ignore[call-arg]
+    _save(storage, block_name(store))
     return {"result_storage": storage, "result_serializer": ProjectSerializer()}

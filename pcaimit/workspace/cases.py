@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import NameNotFoundError, WorkspaceFormatError
@@ -62,20 +63,55 @@ def load_workspace(case: str | Path) -> Workspace:
         isinstance(b, dict) for b in furniture_raw
     ):
         raise WorkspaceFormatError(path, "furniture", "furniture must be a list of objects")
+    for key in ("name", "lower", "upper"):
+        if key not in raw:
+            raise WorkspaceFormatError(path, key, f"missing field {key!r}")
+    if not isinstance(raw["name"], str) or not raw["name"]:
+        raise WorkspaceFormatError(path, "name", f"name: expected a string, got {raw['name']!r}")
+    size = raw.get("region_size", 0.1)
+    if isinstance(size, bool) or not isinstance(size, int | float):
+        raise WorkspaceFormatError(
+            path, "region_size", f"region_size: expected a length in [m], got {size!r}"
+        )
+    boxes = []
+    for i, b in enumerate(furniture_raw):
+        where = f"furniture[{i}]"
+        if "name" not in b:
+            raise WorkspaceFormatError(path, f"{where}.name", f"{where}: missing field 'name'")
+        boxes.append(
+            Box(
+                name=str(b["name"]),
+                lower=_corner(path, b, "lower", where),
+                upper=_corner(path, b, "upper", where),
+            )
+        )
+    lower, upper = _corner(path, raw, "lower"), _corner(path, raw, "upper")
     try:
-        furniture = tuple(
-            Box(name=str(b["name"]), lower=tuple(b["lower"]), upper=tuple(b["upper"]))
-            for b in furniture_raw
-        )
         return Workspace(
-            name=str(raw["name"]),
-            lower=tuple(raw["lower"]),
-            upper=tuple(raw["upper"]),
-            region_size=float(raw.get("region_size", 0.1)),
-            furniture=furniture,
+            name=raw["name"],
+            lower=lower,
+            upper=upper,
+            region_size=float(size),
+            furniture=tuple(boxes),
         )
-    except KeyError as exc:
-        field = str(exc.args[0])
-        raise WorkspaceFormatError(path, field, f"missing field {field!r}") from None
     except (TypeError, ValueError) as exc:
         raise WorkspaceFormatError(path, None, str(exc)) from None
+
+
+def _corner(
+    path: Path, raw: dict[str, Any], key: str, where: str = ""
+) -> tuple[float, float, float]:
+    """``raw[key]`` as three coordinates in [m]."""
+    field = f"{where}.{key}" if where else key
+    value = raw.get(key)
+    if value is None:
+        raise WorkspaceFormatError(path, field, f"missing field {field!r}")
+    if (
+        not isinstance(value, list)
+        or len(value) != 3
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        raise WorkspaceFormatError(
+            path, field, f"{field}: expected [x, y, z] in [m], got {value!r}"
+        )
+    return (float(value[0]), float(value[1]), float(value[2]))

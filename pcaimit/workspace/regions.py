@@ -112,7 +112,7 @@ class Workspace:
         extent = hi - lo
         if np.any(extent < 0):
             raise InvalidValueError(
-                f"workspace {self.name!r}: upper {tuple(hi)} is below lower {tuple(lo)}"
+                f"workspace {self.name!r}: upper {hi.tolist()} is below lower {lo.tolist()}"
             )
         counts = extent / size
         n_regions = float(np.prod(np.maximum(np.round(counts), 1.0)))
