@@ -320,7 +320,7 @@ def decode(data: bytes) -> Any:
     return _decode(doc["value"], "value")
 
 
-class ProjectSerializer(Serializer):  # type: ignore[type-arg]
+class ProjectSerializer(Serializer):
     """:func:`encode` and :func:`decode` as a Prefect result serializer (``"pcaimit"``)."""
 
     type: str = Field(default="pcaimit", frozen=True)

@@ -187,23 +187,27 @@ class SignedFileSystem(LocalFileSystem):
         path.parent.mkdir(parents=True, exist_ok=True)
         return atomic_write_bytes(path, sign_record(content, self._name(path), self._key()))
 
+    def _read(self, path: str) -> bytes:
+        resolved = self._resolve_path(path)
+        if not resolved.is_file():
+            raise ValueError(f"Path {resolved} does not exist or is not a file.")
+        return self._verified(resolved, resolved.read_bytes())
+
     async def aread_path(self, path: str) -> bytes:
         """The verified record ``path`` (see :func:`verify_record`)."""
-        resolved = self._resolve_path(path)
-        return self._verified(resolved, await super().aread_path(path))
+        return self._read(path)
 
-    @async_dispatch(aread_path)  # type: ignore[arg-type]
-    def read_path(self, path: str) -> bytes:
+    @async_dispatch(aread_path)
+    def read_path(self, path: str) -> bytes:  # type: ignore[override]
         """The verified record ``path`` (see :func:`verify_record`)."""
-        resolved = self._resolve_path(path)
-        return self._verified(resolved, super().read_path(path, _sync=True))  # type: ignore[call-arg]
+        return self._read(path)
 
     async def awrite_path(self, path: str, content: bytes) -> str:
         """Write Prefect's record ``content`` signed, atomically."""
         return str(self._signed(self._resolve_path(path), content))
 
-    @async_dispatch(awrite_path)  # type: ignore[arg-type]
-    def write_path(self, path: str, content: bytes) -> str:
+    @async_dispatch(awrite_path)
+    def write_path(self, path: str, content: bytes) -> str:  # type: ignore[override]
         """Write Prefect's record ``content`` signed, atomically."""
         return str(self._signed(self._resolve_path(path), content))
 

@@ -278,7 +278,12 @@ class RunTracker:
         """End the run of a failed or interrupted pipeline run: KILLED for Ctrl-C
         (:class:`KeyboardInterrupt`, also SIGTERM through the command), FAILED otherwise;
         the tags ``error`` (``<type>: <message>``) and ``error_type`` say why."""
-        status = "KILLED" if isinstance(error, KeyboardInterrupt) else "FAILED"
+        from prefect.exceptions import TerminationSignal
+
+        # SIGTERM inside the flow is Prefect's TerminationSignal (its handler replaces the
+        # command's for the flow's duration); it re-raises SIGTERM to the command after
+        interrupted = isinstance(error, KeyboardInterrupt | TerminationSignal)
+        status = "KILLED" if interrupted else "FAILED"
         message = " ".join(str(error).split()) or "(no message)"
         try:
             self._stop_monitor()
