@@ -632,21 +632,28 @@ def _cli(tmp_path: Path, *args: str) -> subprocess.Popen[str]:
 
 
 def _wait_for_mlflow_run(tmp_path: Path, proc: subprocess.Popen[str], timeout: float = 180):
+    """The MLflow client and the first run, once the command has created it. The store is
+    polled read-only with sqlite3 (an MlflowClient would create or migrate the tables at
+    the same time as the command, and one of the two fails)."""
+    import sqlite3
+
     from mlflow.tracking import MlflowClient
 
+    db = tmp_path / "mlflow.db"
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if (tmp_path / "mlflow.db").exists():
+        if db.exists():
             try:
-                client = MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}")
-                exps = [e.experiment_id for e in client.search_experiments()]
-                runs = client.search_runs(exps) if exps else []
-            except Exception:
-                runs = []
-            if runs:
-                return client, runs[0]
+                with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1) as con:
+                    rows = con.execute("SELECT run_uuid FROM runs").fetchall()
+            except sqlite3.Error:
+                rows = []
+            if rows:
+                client = MlflowClient(f"sqlite:///{db}")
+                return client, client.get_run(rows[0][0])
         time.sleep(0.5)
-    raise AssertionError(f"no MLflow run appeared; rc={proc.poll()}")
+    err = proc.stderr.read() if proc.poll() is not None and proc.stderr else ""
+    raise AssertionError(f"no MLflow run appeared; rc={proc.poll()}; stderr: {err[-2000:]}")
 
 
 @pytest.mark.pipeline

@@ -400,3 +400,16 @@ def test_dask_local_cluster_gives_the_same_database(runs, tmp_path):
     res = run_pipeline(cfg, task_runner=make_task_runner("dask", workers=2))
     assert set(res.states.values()) == {"Completed"}, "the Dask run must compute, not hit a cache"
     assert_same_database(kept, res.files["database.npz"])
+
+
+def test_process_pool_gives_the_same_database_through_the_signed_store(runs, tmp_path):
+    """Worker processes write and read the signed records (the key file is found through
+    the environment they inherit); a second run on the same store is all cache hits."""
+    cfg0, *_, kept = runs
+    cfg = _config(tmp_path, cfg0.demo_folder, track=False, record=False)
+    res = run_pipeline(cfg, task_runner=make_task_runner("processes", workers=2))
+    assert set(res.states.values()) == {"Completed"}, "the process run must compute"
+    assert_same_database(kept, res.files["database.npz"])
+    again = run_pipeline(cfg, task_runner=make_task_runner("processes", workers=2))
+    assert set(again.states.values()) == {"Cached"}, again.states
+    assert_same_database(kept, again.files["database.npz"])
