@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -89,19 +90,29 @@ def predict_motions(db: MotionDatabase, targets: pd.DataFrame) -> pd.DataFrame:
 
 class DatabaseModel(PythonModel):
     """The pyfunc model: the database file is the artifact ``database`` (with its manifest
-    ``manifest`` beside it), the arm travels with the pickled model.
+    ``manifest`` beside it), the arm the artifact ``arm`` (a
+    :mod:`pcaimit_flows.result_codec` document: its Pinocchio model, frames and rest
+    posture). Logged as code (:mod:`pcaimit_flows.served_model_code`), so that nothing is
+    unpickled when the model is loaded.
 
     Args:
-        arm: the arm the database was made for.
+        arm: the arm the database was made for; ``None``: the artifact ``arm``.
     """
 
-    def __init__(self, arm: Arm) -> None:
+    def __init__(self, arm: Arm | None = None) -> None:
         self.arm = arm
         self.db: MotionDatabase | None = None
 
     def load_context(self, context: PythonModelContext) -> None:
-        """Load the database from the model's artifacts."""
-        self.db = MotionDatabase.load(Path(context.artifacts["database"]), self.arm)
+        """Load the arm and the database from the model's artifacts."""
+        from .result_codec import decode
+
+        arm = self.arm
+        if arm is None and "arm" in context.artifacts:
+            arm = decode(Path(context.artifacts["arm"]).read_bytes())
+            if not isinstance(arm, Arm):
+                raise InvalidValueError(f"{context.artifacts['arm']}: not an arm document")
+        self.db = MotionDatabase.load(Path(context.artifacts["database"]), arm)
 
     def predict(
         self,
@@ -139,6 +150,8 @@ def log_database_model(
     from mlflow.models import ModelSignature, infer_signature
     from mlflow.types import ColSpec, Schema
 
+    from .result_codec import encode
+
     inputs = Schema(
         [
             ColSpec("double", "x"),
@@ -159,17 +172,23 @@ def log_database_model(
             warnings.filterwarnings("ignore", message="Hint: Inferred schema contains integer")
             outputs = infer_signature(example, predict_motions(db, example)).outputs
             signature = ModelSignature(inputs=inputs, outputs=outputs)
-            # its warning that the model object is pickled: it is this module's own class
             pyfunc_log.setLevel(logging.ERROR)
             # the registry prints "Successfully registered ..." on stderr, into the progress
             # display; the caller reports the version
-            with contextlib.redirect_stderr(io.StringIO()):
+            with (
+                contextlib.redirect_stderr(io.StringIO()),
+                tempfile.TemporaryDirectory(prefix="pcaimit-model-") as tmp,
+            ):
+                arm_file = Path(tmp) / "arm.json"
+                arm_file.write_bytes(encode(db.arm))
                 return mlflow.pyfunc.log_model(
                     name="database-model",
-                    python_model=DatabaseModel(db.arm),
+                    # models from code: loading runs that file, nothing is unpickled
+                    python_model=str(Path(__file__).with_name("served_model_code.py")),
                     artifacts={
                         "database": str(database),
                         "manifest": str(database.with_suffix(".json")),
+                        "arm": str(arm_file),
                     },
                     signature=signature,
                     input_example=example,
