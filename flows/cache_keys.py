@@ -4,6 +4,7 @@ Prefect's default input hashing pickles the arguments, so the memory layout of a
 its write flag or a float's history change the key. Here every input is reduced to the
 bytes that define it: arrays by dtype, shape and C-order data, files by their absolute path
 and their content, dataclasses field by field, the arm by :meth:`pcaimit.robot.Arm.digest`,
+other pcaimit objects (a database, a motion basis) by their public attributes,
 a :func:`functools.partial` by its function's qualified name and its arguments. The code
 version hashes the source of ``pcaimit`` and of the task bodies (plus
 ``pcaimit.__version__``), so a change of the code that computes results invalidates the
@@ -45,11 +46,11 @@ _HERE = Path(__file__).resolve().parent
 @lru_cache(maxsize=1)
 def code_version() -> str:
     """``"<pcaimit version>+<12 hex digits>"``: the version and a hash of the sources that
-    produce cached results (``pcaimit/**/*.py``, this module and the task bodies; relative
-    path, then content)."""
+    produce cached results (``pcaimit/**/*.py``, this module, the task bodies and the
+    recording; relative path, then content)."""
     h = hashlib.sha256()
     sources = {f"pcaimit/{p.relative_to(_PCAIMIT).as_posix()}": p for p in _PCAIMIT.rglob("*.py")}
-    for name in ("tasks.py", "cache_keys.py"):
+    for name in ("tasks.py", "cache_keys.py", "recording.py"):
         sources[f"pcaimit_flows/{name}"] = _HERE / name
     for rel in sorted(sources):
         h.update(f"{rel}\0".encode())
@@ -80,6 +81,7 @@ def _feed(h: Any, obj: Any) -> None:
                 h.update(f"sha256:{hashlib.file_digest(fh, 'sha256').hexdigest()}\0".encode())
     elif isinstance(obj, Arm):
         h.update(f"arm:{obj.digest()}\0".encode())
+
     elif isinstance(obj, functools.partial):
         func = obj.func
         h.update(f"partial:{func.__module__}.{func.__qualname__}\0".encode())
@@ -99,6 +101,13 @@ def _feed(h: Any, obj: Any) -> None:
         h.update(f"{type(obj).__name__}:{len(obj)}\0".encode())
         for item in obj:
             _feed(h, item)
+    elif type(obj).__module__.startswith("pcaimit.") and hasattr(obj, "__dict__"):
+        # a pcaimit class (a database, a motion basis): its public attributes; the private
+        # ones are lookup tables and solvers derived from them
+        h.update(f"object:{type(obj).__module__}.{type(obj).__qualname__}\0".encode())
+        for name in sorted(k for k in vars(obj) if not k.startswith("_")):
+            h.update(f"{name}=".encode())
+            _feed(h, vars(obj)[name])
     else:
         raise TypeError(f"fingerprint: no content encoding for {type(obj).__name__}")
 

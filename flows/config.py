@@ -90,6 +90,9 @@ class PipelineConfig:
         system_metrics: also log MLflow's system metrics (CPU, memory, every 10 s).
         refresh_cache: recompute every task and overwrite its cached result (Prefect's
             ``refresh_cache``), e.g. after a change the code version does not see.
+        offspring_batches: task runs per generation, each a batch of offspring; default
+            ``None``: one per worker of the task runner. The database does not depend on
+            it; the cache does (a run resumes from the cache with the same number).
     """
 
     case: str = "table"
@@ -110,12 +113,17 @@ class PipelineConfig:
     record: bool = True
     system_metrics: bool = False
     refresh_cache: bool = False
+    offspring_batches: int | None = None
 
     def __post_init__(self) -> None:
         if not self.case:
             raise InvalidValueError("case: expected 'table', 'shelf' or a workspace JSON file")
         if self.n_check < 1:
             raise InvalidValueError(f"n_check: expected >= 1, got {self.n_check!r}")
+        if self.offspring_batches is not None and self.offspring_batches < 1:
+            raise InvalidValueError(
+                f"offspring_batches: expected >= 1 or None, got {self.offspring_batches!r}"
+            )
 
     @property
     def name(self) -> str:

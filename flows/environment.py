@@ -1,27 +1,35 @@
 """Environment of a pipeline process: project-local stores, no analytics, one Prefect server.
 
 :func:`configure` must run before prefect or mlflow is imported (both read their settings
-at import); the command line calls it first thing. :func:`prefect_server` starts one
-temporary Prefect API server for a whole run and exports its address, so that process-pool
-and Dask workers talk to it instead of each starting their own (which costs seconds per
-worker).
+at import); the command line calls it first thing. :func:`prefect_server` gives the run
+one Prefect API: the server ``PREFECT_API_URL`` points at, or one temporary server for the
+whole run whose address it exports, so that process-pool and Dask workers talk to it
+instead of each starting their own (which costs seconds per worker). The temporary server
+(:class:`TemporaryServer`) is launched without importing prefect, so the command line
+starts it first and it boots while prefect, mlflow and the flow are imported.
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import os
+import socket
 import subprocess
+import sys
 import time
+import urllib.request
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
 
 from .server_watchdog import start_watchdog
 
 __all__ = [
     "STATE_DIR",
+    "TemporaryServer",
     "configure",
+    "outside_api_url",
     "prefect_server",
     "result_store",
     "route_prefect_console_to_log",
@@ -78,7 +86,13 @@ def configure(workdir: Path | None = None) -> dict[str, str]:
 
 def _drain() -> None:
     """Flush Prefect's pending events and logs before the server stops (as
-    ``prefect_test_harness`` does), or the stopping server logs cancelled writes."""
+    ``prefect_test_harness`` does), or the stopping server logs cancelled writes.
+
+    Must run while the run's API URL is still in the settings: a log or events worker
+    started without it would start a second, ephemeral, server (measured: 22 s on a loaded
+    machine, the cost of every run's shutdown before this was fixed). Only the workers
+    that exist are drained (``drain_all``), none is created for it.
+    """
     import inspect
 
     from prefect.events.worker import EventsWorker
@@ -86,15 +100,10 @@ def _drain() -> None:
     from prefect.utilities.asyncutils import run_coro_as_sync
 
     async def drain() -> None:
-        try:
-            pending = APILogWorker.instance().drain()
+        for worker in (APILogWorker, EventsWorker):
+            pending = worker.drain_all()
             if inspect.isawaitable(pending):
                 await pending
-        except RuntimeError:
-            pass
-        events = EventsWorker.drain_all()
-        if inspect.isawaitable(events):
-            await events
 
     run_coro_as_sync(drain())
     time.sleep(_SETTLE)  # let the server's own services write what they received
@@ -132,73 +141,196 @@ def _server_log() -> Path:
     return home / "server.log"
 
 
-@contextmanager
-def _server_output_to(log: Path) -> Iterator[None]:
-    """Let a child process started in the block write its stdout and stderr to ``log``
-    (the server's shutdown tracebacks belong in a log, not in the user's terminal)."""
-    saved = [os.dup(1), os.dup(2)]
-    with open(log, "ab") as fh:
-        try:
-            os.dup2(fh.fileno(), 1)
-            os.dup2(fh.fileno(), 2)
-            yield
-        finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
+def _free_port() -> int:
+    with contextlib.closing(socket.socket(socket.AF_INET, socket.SOCK_STREAM)) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _answers(api_url: str, timeout: float = 2.0) -> bool:
+    """Whether a Prefect API answers ``GET <api_url>/health`` with 200 (no HTTP proxy for
+    this machine's own addresses)."""
+    local = api_url.startswith(("http://127.0.0.1:", "http://localhost:"))
+    handlers = [urllib.request.ProxyHandler({})] if local else []
+    opener = urllib.request.build_opener(*handlers)
+    try:
+        with opener.open(f"{api_url.rstrip('/')}/health", timeout=timeout) as r:
+            return bool(r.status == 200)
+    except (OSError, ValueError):
+        return False
+
+
+class TemporaryServer:
+    """The run's own Prefect API server (uvicorn, sqlite under ``PREFECT_HOME``), started
+    without importing prefect, so that it boots while the run imports prefect and mlflow.
+
+    :meth:`start` launches it (the same command as Prefect's own temporary server, on a
+    free port of 127.0.0.1, output to ``<PREFECT_HOME>/server.log``) with a guard process
+    beside it (:mod:`pcaimit_flows.server_watchdog`); :meth:`wait` blocks until it answers;
+    :meth:`stop` ends it and its guard.
+    """
+
+    def __init__(self) -> None:
+        self.port = 0
+        self.process: subprocess.Popen[bytes] | None = None
+        self.guard: subprocess.Popen[bytes] | None = None
+        self.started = 0.0
+
+    @property
+    def api_url(self) -> str:
+        """``http://127.0.0.1:<port>/api``."""
+        return f"http://127.0.0.1:{self.port}/api"
+
+    @classmethod
+    def start(cls) -> TemporaryServer:
+        """Launch the server (returns at once; :meth:`wait` for it)."""
+        server = cls()
+        server._launch()
+        return server
+
+    def _launch(self) -> None:
+        spec = importlib.util.find_spec("prefect")
+        if spec is None or spec.origin is None:
+            raise ModuleNotFoundError("prefect")
+        self.port = _free_port()
+        env = {
+            **os.environ,
+            "PREFECT_UI_ENABLED": "0",
+            "PREFECT__SERVER_EPHEMERAL": "1",
+            "PREFECT__SERVER_FINAL": "1",
+        }
+        env.pop("PREFECT_API_URL", None)
+        with open(_server_log(), "ab") as log:
+            self.process = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "uvicorn",
+                    "--app-dir",
+                    str(Path(spec.origin).parent.parent),
+                    "--factory",
+                    "prefect.server.api.server:create_app",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(self.port),
+                    "--log-level",
+                    "error",
+                    "--lifespan",
+                    "on",
+                ],
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+            )
+        self.started = time.monotonic()
+        if self.guard is not None:
+            self.guard.terminate()
+            self.guard.wait()
+        self.guard = start_watchdog(self.process.pid)
+
+    def wait(self, timeout: float = 120.0) -> str:
+        """Block until the server answers; returns its API URL.
+
+        Raises:
+            RuntimeError: it exited or did not answer within ``timeout`` seconds (the
+                message names its log).
+        """
+        assert self.process is not None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            code = self.process.poll()
+            if code == 3:  # the port was taken in the meantime: another one
+                self._launch()
+                continue
+            if code is not None:
+                raise RuntimeError(
+                    f"the temporary Prefect server exited with status {code} (see {_server_log()})"
+                )
+            if _answers(self.api_url, timeout=1.0):
+                return self.api_url
+            time.sleep(0.05)
+        self.stop()
+        raise RuntimeError(
+            f"the temporary Prefect server did not answer within {timeout:.0f} s "
+            f"(see {_server_log()})"
+        )
+
+    def stop(self) -> None:
+        """Stop the server (SIGTERM, SIGKILL after 5 s) and its guard."""
+        if self.process is not None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+            self.process = None
+        if self.guard is not None:
+            self.guard.terminate()
+            self.guard.wait()
+            self.guard = None
+
+
+def outside_api_url() -> str | None:
+    """``PREFECT_API_URL`` of the environment, if set (checked without importing prefect)."""
+    return os.environ.get("PREFECT_API_URL") or None
 
 
 @contextmanager
-def prefect_server(timeout: int = 120) -> Iterator[str]:
+def prefect_server(timeout: int = 120, *, started: TemporaryServer | None = None) -> Iterator[str]:
     """The Prefect API for this run: the configured one, or one temporary server.
 
-    If ``PREFECT_API_URL`` is set (a real server, or ``prefect_test_harness``), it is used;
-    otherwise one temporary server (sqlite under ``PREFECT_HOME``) is started, its URL
-    put into the settings and into ``os.environ`` (inherited by worker processes), and
-    stopped on exit. Its own output (the shutdown tracebacks of its services among it)
-    goes to ``<PREFECT_HOME>/server.log``, and a guard process
-    (:mod:`pcaimit_flows.server_watchdog`) stops it if this process dies without a chance
-    to (``kill -9``).
+    If ``PREFECT_API_URL`` is set (a running server, or ``prefect_test_harness``), it is
+    used, after checking that it answers; otherwise the temporary server ``started`` (or
+    a new :class:`TemporaryServer`) is waited for, its URL put into the settings and into
+    ``os.environ`` (inherited by worker processes), and stopped on exit. Its own output
+    (the shutdown tracebacks of its services among it) goes to
+    ``<PREFECT_HOME>/server.log``, and a guard process stops it if this process dies
+    without a chance to (``kill -9``).
 
     Yields:
         the API URL.
+
+    Raises:
+        InvalidValueError: ``PREFECT_API_URL`` is set but nothing answers there.
     """
     import prefect.settings
-    from prefect.server.api.server import SubprocessASGIServer
 
     current = prefect.settings.PREFECT_API_URL.value()
     if current:
+        if started is not None:
+            started.stop()
+        if not _answers(str(current), timeout=5.0):
+            from pcaimit.errors import InvalidValueError
+
+            raise InvalidValueError(
+                f"PREFECT_API_URL = {current}: no Prefect server answers there "
+                "(start one with prefect server start, or unset it for a temporary one)"
+            )
         yield str(current)
         return
 
-    guards: list[subprocess.Popen[bytes]] = []
-
-    class GuardedServer(SubprocessASGIServer):
-        """The temporary server, its output in a log file, a guard beside each process."""
-
-        def _run_uvicorn_command(self) -> subprocess.Popen[Any]:
-            with _server_output_to(_server_log()):
-                process = super()._run_uvicorn_command()
-            guards.append(start_watchdog(process.pid))
-            return process
-
-    server = GuardedServer()
-    server.start(timeout=timeout)
+    server = started if started is not None else TemporaryServer.start()
+    try:
+        api_url = server.wait(timeout)
+    except BaseException:
+        server.stop()
+        raise
     previous = os.environ.get("PREFECT_API_URL")
-    os.environ["PREFECT_API_URL"] = server.api_url
+    os.environ["PREFECT_API_URL"] = api_url
     try:
         with prefect.settings.temporary_settings(
-            updates={prefect.settings.PREFECT_API_URL: server.api_url}
+            updates={prefect.settings.PREFECT_API_URL: api_url}
         ):
-            yield server.api_url
+            try:
+                yield api_url
+            finally:
+                _drain()  # with the URL still set (see _drain)
     finally:
-        _drain()
         if previous is None:
             os.environ.pop("PREFECT_API_URL", None)
         else:
             os.environ["PREFECT_API_URL"] = previous
         server.stop()
-        for guard in guards:
-            guard.terminate()
-            guard.wait()

@@ -16,6 +16,7 @@ flow itself and needs a Prefect API (see :func:`pcaimit_flows.environment.prefec
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,13 +28,12 @@ from prefect.context import FlowRunContext
 from prefect.futures import PrefectFuture
 from prefect.task_runners import TaskRunner
 
-from pcaimit.atomic_write import staged_directory
+from pcaimit.atomic_write import atomic_write_bytes, staged_directory
 from pcaimit.case_study import (
     CaseOutputs,
     CaseStudyResult,
     evolve_case,
     retarget_demonstrations,
-    write_case_outputs,
 )
 from pcaimit.evolution import GenerationReport, Population
 from pcaimit.human_likeness import generation_summary
@@ -43,11 +43,13 @@ from .cache_keys import locking_policy
 from .config import PipelineConfig
 from .environment import result_store
 from .progress import current_observer
+from .runners import runner_workers
 from .tasks import (
     PrefectMap,
     condition_sets_task,
     export_task,
     offspring_task,
+    outputs_task,
     read_task,
     retarget_task,
     set_up_case_task,
@@ -107,6 +109,12 @@ def _runner_name() -> str:
     return type(ctx.task_runner).__name__ if ctx is not None else "unknown"
 
 
+def _workers() -> int:
+    """Tasks the flow's task runner runs at once (the offspring batches per generation)."""
+    ctx = FlowRunContext.get()
+    return runner_workers(ctx.task_runner) if ctx is not None else 1
+
+
 @flow(name="pcaimit-pipeline", validate_parameters=False, log_prints=False)
 def pipeline(config: PipelineConfig) -> PipelineResult:
     """Demonstrations of ``config.case`` to a clustered database, tracked in MLflow, recorded
@@ -163,16 +171,19 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
                 options=opts,
             ),
         )
+        observer.stage("condition sets, primitives", 2)
         cs = _value(
             condition_sets_task.with_options(**opts).submit(workspace, arm),
             "condition-sets",
             states,
         )
+        observer.advance("condition sets, primitives")
         setup = _value(
             set_up_case_task.with_options(**opts).submit(config.name, workspace, demos, arm, cs),
             "set-up-case",
             states,
         )
+        observer.advance("condition sets, primitives")
         t1 = time.perf_counter()
         seconds["ingestion"] = t1 - t0
         # ---- evolution (Chapter 3): the library's driver, offspring as cached tasks
@@ -182,11 +193,12 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         offspring_map = PrefectMap(
             offspring_task,
             states,
-            lambda t: f"offspring-{t.generation}-cs{t.index}",
+            lambda t, k, n: f"offspring-{t.generation}-{k}of{n}",
             on_progress=lambda items, done: observer.offspring(
                 items[0].generation, done, len(items)
             ),
             options=opts,
+            batch=config.offspring_batches or _workers(),
         )
 
         demonstrations = np.stack([d.p for d in demos])
@@ -205,6 +217,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         t2 = time.perf_counter()
         seconds["evolution"] = t2 - t1
         # ---- export (Section 3.3)
+        observer.stage("export", 1)
         database = _value(
             export_task.with_options(**opts).submit(
                 setup, config.evolution, evolution, arm, config.online
@@ -212,6 +225,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             "export",
             states,
         )
+        observer.advance("export")
         t3 = time.perf_counter()
         seconds["export"] = t3 - t2
         seconds["total"] = t3 - t0
@@ -224,25 +238,37 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             database=database,
             seconds=seconds,
         )
-        # ---- outputs: staged, then published
+        # ---- outputs: computed (or taken from the cache) as bytes, staged, then published
         observer.stage("outputs", 1)
+        made = _value(
+            outputs_task.with_options(**opts).submit(
+                replace(result, seconds={}),
+                config.n_check,
+                config.record,
+                config.seed,
+                arm.urdf_path,
+            ),
+            "outputs",
+            states,
+        )
+        report = dict(made.outputs.report)
+        report["seconds"] = dict(seconds)  # this run's stage times, not the cached ones
+        contents = dict(made.contents)
+        contents["report.json"] = json.dumps(report, indent=2).encode()
         with staged_directory(config.outputs) as staging:
-            outputs = write_case_outputs(result, staging, n_check=config.n_check)
-            names = sorted(outputs.files)
-            if config.record:
-                from .recording import record_run
-
-                rrd = record_run(
-                    result, staging / "review.rrd", seed=config.seed, urdf=arm.urdf_path
-                )
-                names.append(rrd.name)
-        published = {name: config.outputs / name for name in names}
-        outputs = replace(outputs, files={n: published[n] for n in outputs.files})
+            for name, data in contents.items():
+                atomic_write_bytes(staging / name, data)
+        published = {name: config.outputs / name for name in sorted(contents)}
+        outputs = replace(
+            made.outputs, files={n: published[n] for n in made.outputs.files}, report=report
+        )
         observer.advance("outputs")
         seconds["outputs"] = time.perf_counter() - t3
         run_id = uri = model = None
         if tracker is not None:
+            observer.stage("MLflow: metrics, artifacts, model", 1)
             tracker.finish(result, outputs, published, states=states)
+            observer.advance("MLflow: metrics, artifacts, model")
             run_id, uri, model = tracker.run_id, tracker.tracking_uri, tracker.model_uri
         return PipelineResult(
             case=result,

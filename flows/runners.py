@@ -1,24 +1,54 @@
 """The task runners of the pipeline: threads, processes, or a Dask cluster.
 
 The offspring of a generation are independent and matched to their condition set by
-index, so every runner gives the same database bit for bit.
+index, so every runner gives the same database bit for bit. :func:`check_task_runner`
+validates the arguments without importing prefect (the command line checks everything
+before the Prefect server starts); :func:`make_task_runner` builds the runner.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any
-
-from prefect.task_runners import ProcessPoolTaskRunner, TaskRunner, ThreadPoolTaskRunner
+from typing import TYPE_CHECKING, Any
 
 from pcaimit.errors import InvalidValueError
 
-__all__ = ["RUNNERS", "make_task_runner"]
+if TYPE_CHECKING:
+    from prefect.task_runners import TaskRunner
+
+__all__ = ["RUNNERS", "check_task_runner", "make_task_runner", "runner_workers"]
 
 #: Names accepted by :func:`make_task_runner`, sorted.
 RUNNERS = ("dask", "processes", "threads")
 
 _SCHEMES = ("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")
+
+
+def check_task_runner(
+    kind: str = "threads", *, workers: int | None = None, dask_address: str | None = None
+) -> int:
+    """Validate the arguments of :func:`make_task_runner` (prefect is not imported).
+
+    Returns:
+        the number of workers (default: the number of cores).
+
+    Raises:
+        InvalidValueError: an unknown ``kind``, ``workers < 1``, a malformed address or an
+            address without ``kind="dask"``.
+    """
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise InvalidValueError(f"workers: expected >= 1, got {n}")
+    if kind not in RUNNERS:
+        raise InvalidValueError(f"task runner: expected one of {list(RUNNERS)}, got {kind!r}")
+    if dask_address is not None and kind != "dask":
+        raise InvalidValueError("--dask-address needs --task-runner dask")
+    if dask_address is not None and not dask_address.startswith(_SCHEMES):
+        raise InvalidValueError(
+            "--dask-address: expected a scheduler address like tcp://host:8786, "
+            f"got {dask_address!r}"
+        )
+    return n
 
 
 def make_task_runner(
@@ -34,28 +64,20 @@ def make_task_runner(
             ``workers`` single-threaded worker processes is started for the run.
 
     Raises:
-        InvalidValueError: an unknown ``kind``, ``workers < 1``, a malformed address or an
-            address without ``kind="dask"``.
+        InvalidValueError: see :func:`check_task_runner`.
     """
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    if n < 1:
-        raise InvalidValueError(f"workers: expected >= 1, got {n}")
-    if kind not in RUNNERS:
-        raise InvalidValueError(f"task runner: expected one of {list(RUNNERS)}, got {kind!r}")
-    if dask_address is not None and kind != "dask":
-        raise InvalidValueError("--dask-address needs --task-runner dask")
+    n = check_task_runner(kind, workers=workers, dask_address=dask_address)
     if kind == "threads":
+        from prefect.task_runners import ThreadPoolTaskRunner
+
         return ThreadPoolTaskRunner(max_workers=n)
     if kind == "processes":
+        from prefect.task_runners import ProcessPoolTaskRunner
+
         return ProcessPoolTaskRunner(max_workers=n)
     from prefect_dask import DaskTaskRunner
 
     if dask_address is not None:
-        if not dask_address.startswith(_SCHEMES):
-            raise InvalidValueError(
-                "--dask-address: expected a scheduler address like tcp://host:8786, "
-                f"got {dask_address!r}"
-            )
         return DaskTaskRunner(address=dask_address)
     return DaskTaskRunner(
         cluster_kwargs={
@@ -65,3 +87,19 @@ def make_task_runner(
             "dashboard_address": "127.0.0.1:0",
         }
     )
+
+
+def runner_workers(runner: Any) -> int:
+    """How many tasks ``runner`` (a started task runner) runs at once: its threads or
+    processes, or the threads of every worker of its Dask cluster; 1 if unknown."""
+    n = getattr(runner, "_max_workers", None)
+    if isinstance(n, int) and 0 < n < 1 << 20:
+        return n
+    client = getattr(runner, "_client", None)
+    if client is not None:
+        try:
+            threads = client.nthreads()
+        except Exception:  # a cluster that does not answer: one batch per generation
+            return 1
+        return max(1, sum(int(v) for v in threads.values()))
+    return 1

@@ -6,19 +6,26 @@
     retarget-<file>        retarget (Section 3.1)               per demonstration, in parallel
     condition-sets         find_condition_sets (3.2.1)          once
     set-up-case            set_up_case: demonstration primitives once
-    offspring-<g>-cs<j>    make_offspring (Eq. 3.2-3.6)         per condition set, in parallel
+    offspring-<g>-<k>of<n> make_offspring (Eq. 3.2-3.6)         a batch of condition sets,
+                                                                one batch per worker
     export                 export_database (3.3)                once
+    outputs                write_case_outputs, record_run       once: files as bytes
 
 Every task caches across runs on the content of its inputs and the code version
 (:mod:`pcaimit_flows.cache_keys`). The two fanned-out steps are the library's own
 ``map_fn`` hooks (:func:`pcaimit.case_study.retarget_demonstrations`,
 :func:`pcaimit.evolution.evolve`): :class:`PrefectMap` runs the library's work function
-on each item as a cached task run.
+on each item as a cached task run, or, for the offspring, on batches of items (one task
+run costs tens of milliseconds of orchestration, as much as an offspring; a batch per
+worker and generation keeps the cache per generation and batch, so a stopped run resumes
+in the generation it stopped with the same number of workers).
 """
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,10 +33,13 @@ from prefect import task, unmapped
 from prefect.futures import as_completed
 
 from pcaimit.case_study import (
+    CaseOutputs,
     CaseSetup,
+    CaseStudyResult,
     export_database,
     read_demonstrations,
     set_up_case,
+    write_case_outputs,
 )
 from pcaimit.database import MotionDatabase, OnlineSettings
 from pcaimit.evolution import EvolutionConfig, EvolutionResult, OffspringResult, OffspringTask
@@ -42,10 +52,13 @@ from pcaimit.workspace.regions import Workspace
 from .cache_keys import CACHED
 
 __all__ = [
+    "OutputFiles",
     "PrefectMap",
+    "batches",
     "condition_sets_task",
     "export_task",
     "offspring_task",
+    "outputs_task",
     "read_task",
     "retarget_task",
     "set_up_case_task",
@@ -91,16 +104,28 @@ def set_up_case_task(
 def _offspring_name() -> str:
     from prefect.runtime import task_run
 
-    item = task_run.parameters["item"]
-    return f"offspring-{item.generation}-cs{item.index}"
+    items = task_run.parameters["items"]
+    k, n = task_run.parameters["part"]
+    return f"offspring-{items[0].generation}-{k}of{n}"
 
 
 @task(name="offspring", task_run_name=_offspring_name, **CACHED)
 def offspring_task(
-    work: Callable[[OffspringTask], OffspringResult], item: OffspringTask
-) -> OffspringResult:
-    """One offspring (Eq. 3.2-3.6): ``work`` is the library's ``make_offspring``."""
-    return work(item)
+    work: Callable[[OffspringTask], OffspringResult],
+    items: tuple[OffspringTask, ...],
+    part: tuple[int, int],
+) -> tuple[OffspringResult, ...]:
+    """A batch of offspring (Eq. 3.2-3.6), ``part = (k, n)``: the ``k``-th of ``n`` batches
+    of a generation; ``work`` is the library's ``make_offspring``."""
+    return tuple(work(item) for item in items)
+
+
+def batches(items: list[Any], n: int) -> list[list[int]]:
+    """Indices of ``items`` in ``min(n, len(items))`` batches, dealt round-robin (item ``i``
+    to batch ``i mod n``), so that neighbouring condition sets, of similar cost, spread
+    over the workers."""
+    k = max(1, min(n, len(items)))
+    return [list(range(b, len(items), k)) for b in range(k)]
 
 
 @task(name="export", **CACHED)
@@ -115,52 +140,105 @@ def export_task(
     return export_database(setup, config, evolution, arm, online=online)
 
 
+@dataclass(frozen=True)
+class OutputFiles:
+    """What :func:`outputs_task` produced: the files' bytes, by file name, and the typed
+    values (:class:`pcaimit.case_study.CaseOutputs`, its ``files`` by name only)."""
+
+    contents: dict[str, bytes]
+    outputs: CaseOutputs
+
+
+@task(name="outputs", **CACHED)
+def outputs_task(
+    result: CaseStudyResult, n_check: int, record: bool, seed: int, urdf: Path | None
+) -> OutputFiles:
+    """The outputs of a case (:func:`pcaimit.case_study.write_case_outputs`: database,
+    figures, ``report.json`` with its online check) and, with ``record``, the review
+    recording (:func:`pcaimit_flows.recording.record_run`), as bytes. ``result`` comes
+    without its stage times (they are not an input of the outputs: the flow writes this
+    run's into ``report.json``)."""
+    with tempfile.TemporaryDirectory(prefix="pcaimit-outputs-") as tmp:
+        folder = Path(tmp)
+        outputs = write_case_outputs(result, folder, n_check=n_check)
+        names = sorted(outputs.files)
+        if record:
+            from .recording import record_run
+
+            names.append(record_run(result, folder / "review.rrd", seed=seed, urdf=urdf).name)
+        contents = {name: (folder / name).read_bytes() for name in names}
+    return OutputFiles(contents, replace(outputs, files={n: Path(n) for n in outputs.files}))
+
+
 class PrefectMap:
-    """A ``map_fn`` for the library: ``work(item)`` for every item as a cached task run.
+    """A ``map_fn`` for the library: ``work(item)`` for every item as a cached task run,
+    or for batches of items.
 
     Args:
-        step: the task (:func:`retarget_task` or :func:`offspring_task`).
+        step: the task (:func:`retarget_task`, or :func:`offspring_task` with ``batch``).
         states: receives the final state name of every task run, by run name.
-        name: the run name of an item (as the task's ``task_run_name`` gives it).
+        name: the run name of an item (as the task's ``task_run_name`` gives it); with
+            ``batch``, of a batch: ``name(items, k, n)``.
         on_done: called once per finished item (progress).
         on_progress: called with the items and the number finished, first with 0, then
-            after each item in the order they finish (progress inside a generation).
+            whenever a task run finishes (progress inside a generation).
         options: task options (the result store, the cache policy).
+        batch: the number of batches per call (the workers), or ``None`` for one task run
+            per item.
     """
 
     def __init__(
         self,
         step: Any,
         states: dict[str, str],
-        name: Callable[[Any], str],
+        name: Callable[..., str],
         *,
         on_done: Callable[[], None] | None = None,
         on_progress: Callable[[list[Any], int], None] | None = None,
         options: dict[str, Any] | None = None,
+        batch: int | None = None,
     ) -> None:
         self._step = step.with_options(**(options or {}))
         self._states = states
         self._name = name
         self._on_done = on_done
         self._on_progress = on_progress
+        self._batch = batch
         self.last_cached = True
 
     def __call__(self, work: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         items = list(items)
-        futures = self._step.map(unmapped(work), items)
+        if self._batch is None:
+            groups = [[i] for i in range(len(items))]
+            futures = self._step.map(unmapped(work), items)
+            names = [self._name(item) for item in items]
+        else:
+            groups = batches(items, self._batch)
+            futures = [
+                self._step.submit(work, tuple(items[i] for i in group), (k + 1, len(groups)))
+                for k, group in enumerate(groups)
+            ]
+            names = [
+                self._name(items[group[0]], k + 1, len(groups)) for k, group in enumerate(groups)
+            ]
         if self._on_progress is not None and items:
             self._on_progress(items, 0)
-            for done, _ in enumerate(as_completed(list(futures)), start=1):
+            size = {id(f): len(g) for f, g in zip(futures, groups, strict=True)}
+            done = 0
+            for fut in as_completed(list(futures)):
+                done += size[id(fut)]
                 self._on_progress(items, done)
-        results = []
+        results: list[Any] = [None] * len(items)
         cached = True
-        for item, fut in zip(items, futures, strict=True):
+        for group, run_name, fut in zip(groups, names, futures, strict=True):
             fut.wait()
             state = str(fut.state.name)
-            self._states[self._name(item)] = state
+            self._states[run_name] = state
             cached = cached and state == "Cached"
-            results.append(fut.result())
-            if self._on_done is not None:
-                self._on_done()
+            value = fut.result()
+            for i, res in zip(group, [value] if self._batch is None else value, strict=True):
+                results[i] = res
+                if self._on_done is not None:
+                    self._on_done()
         self.last_cached = cached
         return results

@@ -72,9 +72,9 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     from pcaimit.workspace import case_for_arm, load_workspace
 
     from ..config import PipelineConfig, RobotSpec
-    from ..runners import make_task_runner
+    from ..runners import check_task_runner
 
-    make_task_runner(args.task_runner, workers=args.workers, dask_address=args.dask_address)
+    check_task_runner(args.task_runner, workers=args.workers, dask_address=args.dask_address)
     changes = {
         k: v
         for k, v in {
@@ -193,8 +193,19 @@ def quiet_mlflow() -> None:
     logging.getLogger("mlflow").setLevel(logging.WARNING)
 
 
+def _say(text: str) -> None:
+    """One progress line on stderr (before the bars start)."""
+    print(text, file=sys.stderr, flush=True)
+
+
 def run_command(args: argparse.Namespace) -> int:
-    """``pcaimit run``: every case in turn, on one Prefect server."""
+    """``pcaimit run``: every case in turn, on one Prefect server.
+
+    The inputs are checked first (without prefect); then the first progress line, and the
+    temporary Prefect server is launched so that it boots while prefect, mlflow and the
+    flow are imported (unless ``PREFECT_API_URL`` names a running server).
+    """
+    t0 = time.perf_counter()
     needed = {"prefect": "pipeline", "rich": "pipeline"}
     if not args.no_track:
         needed["mlflow"] = "pipeline"
@@ -204,6 +215,21 @@ def run_command(args: argparse.Namespace) -> int:
         needed["prefect_dask"] = "pipeline"
     _require(needed)
     configs = pipeline_configs(args)
+    from ..environment import TemporaryServer, outside_api_url
+
+    names = ", ".join(c.name for c in configs)
+    outside = outside_api_url()
+    early = None if outside else TemporaryServer.start()
+    where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
+    _say(f"[{names}] inputs checked; {where}, loading prefect and mlflow ...")
+    try:
+        return _run(args, configs, early, t0)
+    finally:
+        if early is not None:
+            early.stop()
+
+
+def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) -> int:
     if any(c.track for c in configs):
         quiet_mlflow()
     from ..environment import prefect_server, route_prefect_console_to_log
@@ -213,16 +239,22 @@ def run_command(args: argparse.Namespace) -> int:
     from .bars import Bars
 
     route_prefect_console_to_log()
-    with prefect_server():
+    t_imports = time.perf_counter() - t0
+    with prefect_server(started=early) as api:
+        _say(
+            f"[{', '.join(c.name for c in configs)}] Prefect API {api} ready "
+            f"({time.perf_counter() - t0:.1f} s; imports done at {t_imports:.1f} s)"
+        )
         logging.getLogger("distributed").setLevel(logging.WARNING)
         for cfg in configs:
             runner = make_task_runner(
                 args.task_runner, workers=args.workers, dask_address=args.dask_address
             )
-            t0 = time.perf_counter()
+            t1 = time.perf_counter()
             with Bars(cfg.name) as bars:
                 observe(bars)
                 res = run_pipeline(cfg, task_runner=runner)
                 bars.finish_generations()
-            print(summary(res, time.perf_counter() - t0), flush=True)
+            print(summary(res, time.perf_counter() - t1), flush=True)
+        _say(f"[{', '.join(c.name for c in configs)}] stopping the Prefect server ...")
     return 0
