@@ -105,8 +105,9 @@ def test_first_run_computes_every_task(runs):
     assert {f"read-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {f"retarget-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {"condition-sets", "set-up-case", "export"} <= names
-    assert any(n.startswith("offspring-1-cs") for n in names)
-    assert any(n.startswith("offspring-2-cs") for n in names)
+    # the offspring of a generation in one batch per worker (two threads here)
+    assert {"offspring-1-1of2", "offspring-1-2of2", "offspring-2-1of2"} <= names
+    assert "outputs" in names
     for name in ("database.npz", "database.json", "fig4_3_torque.png", "review.rrd"):
         assert (cfg.outputs / name).is_file(), name
     assert not list(cfg.out.glob(".*partial*")), "staging folder left behind"
@@ -390,7 +391,10 @@ def test_refresh_cache_recomputes_with_offspring_progress(runs):
     for report in res.case.evolution.reports:
         calls = [c for c in recorder.offspring_calls if c[0] == report.generation]
         if report.tried:
-            assert [d for _, d, _ in calls] == list(range(report.tried + 1))
+            # counted from 0 to all of them, a batch at a time (two batches per generation)
+            done = [d for _, d, _ in calls]
+            assert done[0] == 0 and done[-1] == report.tried, done
+            assert done == sorted(set(done)) and len(done) == min(2, report.tried) + 1, done
             assert {t for *_, t in calls} == {report.tried}
 
 

@@ -187,10 +187,25 @@ def summary(res: Any, wall: float, width: int | None = None) -> str:
 
 def quiet_mlflow() -> None:
     """MLflow configures its logger when imported; keep its INFO lines (store migration)
-    out of the progress display."""
+    out of the progress display. Also start MLflow's map of the installed packages in a
+    background thread: logging the database model checks its requirements against it,
+    and building it (a scan of every installed distribution) took 3-12 s of the run's end
+    (measured, quiet and loaded machine); here it overlaps the server's start-up."""
+    import threading
+
     import mlflow  # noqa: F401
 
     logging.getLogger("mlflow").setLevel(logging.WARNING)
+
+    def warm() -> None:
+        try:
+            from mlflow.utils import requirements_utils
+
+            requirements_utils._init_modules_to_packages_map()
+        except Exception:  # only a warm-up: the model logging builds it itself
+            pass
+
+    threading.Thread(target=warm, name="mlflow-packages-map", daemon=True).start()
 
 
 def _say(text: str) -> None:
