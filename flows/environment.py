@@ -39,7 +39,7 @@ __all__ = [
 STATE_DIR = Path(".pcaimit")
 
 #: Seconds the temporary server gets to finish its writes before it is stopped.
-_SETTLE = 1.0
+_SETTLE = 0.5
 
 #: Defaults set by :func:`configure` (an existing environment variable wins).
 _OFF = {

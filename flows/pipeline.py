@@ -4,7 +4,7 @@ The flow is :func:`pcaimit.case_study.run_case` taken apart into cached tasks
 (:mod:`pcaimit_flows.tasks`): it calls the library's steps in the same order, and hands
 the library's evolution driver (:func:`pcaimit.evolution.evolve`) a ``map_fn`` that runs
 each offspring as a cached task on the task runner. A second run with unchanged inputs is
-served from the cache; a changed capture file re-runs its own reading and retargeting and
+served from the cache; a changed capture file re-runs its own retargeting and
 whatever depends on the demonstrations; a run stopped in generation ``g`` resumes there
 (the offspring that finished come from the cache). The offspring are matched to their
 condition set by index, so the database is the same bit for bit whichever task runner
@@ -33,6 +33,7 @@ from pcaimit.case_study import (
     CaseOutputs,
     CaseStudyResult,
     evolve_case,
+    read_demonstrations,
     retarget_demonstrations,
 )
 from pcaimit.evolution import GenerationReport, Population
@@ -50,7 +51,6 @@ from .tasks import (
     export_task,
     offspring_task,
     outputs_task,
-    read_task,
     retarget_task,
     set_up_case_task,
 )
@@ -153,10 +153,10 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
     t0 = time.perf_counter()
     try:
         # ---- ingestion and retargeting (Section 3.1), one task per file
-        observer.stage("retargeting", len(files))
-        read = read_task.with_options(**opts)
-        reading = [(f, read.submit(f, config.marker_map)) for f in files]
-        recordings = [_value(fut, f"read-{f.name}", states) for f, fut in reading]
+        observer.stage("reading, retargeting", len(files))
+        # reading is milliseconds per file (the command's preflight has read them all
+        # already): in this process, where the files are; a task run would cost more
+        recordings = read_demonstrations(files, config.marker_map)
         demos = retarget_demonstrations(
             recordings,
             arm,
@@ -167,7 +167,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
                 retarget_task,
                 states,
                 lambda m: f"retarget-{m.source.name}",
-                on_done=lambda: observer.advance("retargeting"),
+                on_done=lambda: observer.advance("reading, retargeting"),
                 options=opts,
             ),
         )

@@ -2,8 +2,8 @@
 
 ::
 
-    read-<file>            read_demonstrations, one file        per demonstration
     retarget-<file>        retarget (Section 3.1)               per demonstration, in parallel
+                           (the files are read in the flow: milliseconds each)
     condition-sets         find_condition_sets (3.2.1)          once
     set-up-case            set_up_case: demonstration primitives once
     offspring-<g>-<k>of<n> make_offspring (Eq. 3.2-3.6)         a batch of condition sets,
@@ -37,13 +37,12 @@ from pcaimit.case_study import (
     CaseSetup,
     CaseStudyResult,
     export_database,
-    read_demonstrations,
     set_up_case,
     write_case_outputs,
 )
 from pcaimit.database import MotionDatabase, OnlineSettings
 from pcaimit.evolution import EvolutionConfig, EvolutionResult, OffspringResult, OffspringTask
-from pcaimit.mocap import MarkerMap, MarkerSet
+from pcaimit.mocap import MarkerSet
 from pcaimit.retargeting import RetargetedDemo
 from pcaimit.robot import Arm
 from pcaimit.workspace import ConditionSets, find_condition_sets
@@ -59,16 +58,9 @@ __all__ = [
     "export_task",
     "offspring_task",
     "outputs_task",
-    "read_task",
     "retarget_task",
     "set_up_case_task",
 ]
-
-
-@task(name="read", task_run_name="read-{path.name}", **CACHED)
-def read_task(path: Path, marker_map: MarkerMap) -> MarkerSet:
-    """Read one capture file and check that it has the mapped markers."""
-    return read_demonstrations([path], marker_map)[0]
 
 
 def _retarget_name() -> str:

@@ -102,7 +102,6 @@ def test_first_run_computes_every_task(runs):
     assert first.states, "no task states recorded"
     assert set(first.states.values()) == {"Completed"}, first.states
     names = set(first.states)
-    assert {f"read-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {f"retarget-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {"condition-sets", "set-up-case", "export"} <= names
     # the offspring of a generation in one batch per worker (two threads here)
@@ -268,7 +267,6 @@ def test_changing_one_file_reruns_only_what_depends_on_it(harness, tmp_path):
     again = run_pipeline(cfg).states
     for i in range(1, N_DEMOS + 1):
         expected = "Completed" if i == 3 else "Cached"
-        assert again[f"read-demo_0{i}.c3d"] == expected, (i, again)
         assert again[f"retarget-demo_0{i}.c3d"] == expected, (i, again)
     assert again["condition-sets"] == "Cached"
     assert again["set-up-case"] == "Completed"

@@ -43,8 +43,36 @@ def _terminate(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _exit_now(status: int) -> None:
+    """End the process without the interpreter's teardown: after a finished ``run``
+    (outputs published, MLflow run ended, server stopped) it only tears down the modules
+    of prefect, mlflow, rerun and pinocchio, 2-4 s measured (load 4-6) that the user
+    waits for with nothing left to do. Logs and the standard streams are flushed first."""
+    import logging
+    import os
+
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(status)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``pcaimit`` console script; returns the exit status."""
+    """Entry point of the ``pcaimit`` console script; returns the exit status.
+
+    Called without ``argv`` (as the console script), a ``run`` ends the process itself
+    once it is done (:func:`_exit_now`); with ``argv`` (from Python) it returns.
+    """
+    status = _main(argv)
+    if argv is None and len(sys.argv) > 1 and sys.argv[1] == "run":
+        _exit_now(status)
+    return status
+
+
+def _main(argv: Sequence[str] | None) -> int:
     configure()
     signal.signal(signal.SIGTERM, _terminate)
     from pcaimit.errors import PcaimitError

@@ -271,5 +271,6 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
                 res = run_pipeline(cfg, task_runner=runner)
                 bars.finish_generations()
             print(summary(res, time.perf_counter() - t1), flush=True)
-        _say(f"[{', '.join(c.name for c in configs)}] stopping the Prefect server ...")
+        if early is not None:
+            _say(f"[{', '.join(c.name for c in configs)}] stopping the temporary Prefect server")
     return 0
