@@ -3,12 +3,13 @@
 The flow is :func:`pcaimit.case_study.run_case` taken apart into cached tasks
 (:mod:`pcaimit_flows.tasks`): it calls the library's steps in the same order, and hands
 the library's evolution driver (:func:`pcaimit.evolution.evolve`) a ``map_fn`` that runs
-each offspring as a cached task on the task runner. A second run with unchanged inputs is
-served from the cache; a changed capture file re-runs its own retargeting and
-whatever depends on the demonstrations; a run stopped in generation ``g`` resumes there
-(the offspring that finished come from the cache). The offspring are matched to their
-condition set by index, so the database is the same bit for bit whichever task runner
-computed them.
+the offspring of a generation as one cached task per worker of the task runner (a batch
+each). The outputs (files, online check, recording) are a cached task too. A second run
+with unchanged inputs is served from the cache and recomputes nothing; a changed capture
+file re-runs its own retargeting and whatever depends on the demonstrations; a run
+stopped in generation ``g`` resumes there (the batches that finished come from the cache).
+The offspring are matched to their condition set by index, so the database is the same
+bit for bit whichever task runner, and however many batches, computed them.
 
 Run it with :func:`run_pipeline` (or the ``pcaimit run`` command); :func:`pipeline` is the
 flow itself and needs a Prefect API (see :func:`pcaimit_flows.environment.prefect_server`).
