@@ -3,12 +3,13 @@
 The flow is :func:`pcaimit.case_study.run_case` taken apart into cached tasks
 (:mod:`pcaimit_flows.tasks`): it calls the library's steps in the same order, and hands
 the library's evolution driver (:func:`pcaimit.evolution.evolve`) a ``map_fn`` that runs
-each offspring as a cached task on the task runner. A second run with unchanged inputs is
-served from the cache; a changed capture file re-runs its own reading and retargeting and
-whatever depends on the demonstrations; a run stopped in generation ``g`` resumes there
-(the offspring that finished come from the cache). The offspring are matched to their
-condition set by index, so the database is the same bit for bit whichever task runner
-computed them.
+the offspring of a generation as one cached task per worker of the task runner (a batch
+each). The outputs (files, online check, recording) are a cached task too. A second run
+with unchanged inputs is served from the cache and recomputes nothing; a changed capture
+file re-runs its own retargeting and whatever depends on the demonstrations; a run
+stopped in generation ``g`` resumes there (the batches that finished come from the cache).
+The offspring are matched to their condition set by index, so the database is the same
+bit for bit whichever task runner, and however many batches, computed them.
 
 Run it with :func:`run_pipeline` (or the ``pcaimit run`` command); :func:`pipeline` is the
 flow itself and needs a Prefect API (see :func:`pcaimit_flows.environment.prefect_server`).
@@ -16,6 +17,7 @@ flow itself and needs a Prefect API (see :func:`pcaimit_flows.environment.prefec
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,13 +29,13 @@ from prefect.context import FlowRunContext
 from prefect.futures import PrefectFuture
 from prefect.task_runners import TaskRunner
 
-from pcaimit.atomic_write import staged_directory
+from pcaimit.atomic_write import atomic_write_bytes, staged_directory
 from pcaimit.case_study import (
     CaseOutputs,
     CaseStudyResult,
     evolve_case,
+    read_demonstrations,
     retarget_demonstrations,
-    write_case_outputs,
 )
 from pcaimit.evolution import GenerationReport, Population
 from pcaimit.human_likeness import generation_summary
@@ -43,13 +45,14 @@ from .cache_keys import locking_policy
 from .config import PipelineConfig
 from .environment import result_store
 from .progress import current_observer
+from .runners import runner_workers
 from .signed_results import store_options
 from .tasks import (
     PrefectMap,
     condition_sets_task,
     export_task,
     offspring_task,
-    read_task,
+    outputs_task,
     retarget_task,
     set_up_case_task,
 )
@@ -108,6 +111,12 @@ def _runner_name() -> str:
     return type(ctx.task_runner).__name__ if ctx is not None else "unknown"
 
 
+def _workers() -> int:
+    """Tasks the flow's task runner runs at once (the offspring batches per generation)."""
+    ctx = FlowRunContext.get()
+    return runner_workers(ctx.task_runner) if ctx is not None else 1
+
+
 @flow(name="pcaimit-pipeline", validate_parameters=False, log_prints=False)
 def pipeline(config: PipelineConfig) -> PipelineResult:
     """Demonstrations of ``config.case`` to a clustered database, tracked in MLflow, recorded
@@ -147,10 +156,10 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
     t0 = time.perf_counter()
     try:
         # ---- ingestion and retargeting (Section 3.1), one task per file
-        observer.stage("retargeting", len(files))
-        read = read_task.with_options(**opts)
-        reading = [(f, read.submit(f, config.marker_map)) for f in files]
-        recordings = [_value(fut, f"read-{f.name}", states) for f, fut in reading]
+        observer.stage("reading, retargeting", len(files))
+        # reading is milliseconds per file (the command's preflight has read them all
+        # already): in this process, where the files are; a task run would cost more
+        recordings = read_demonstrations(files, config.marker_map)
         demos = retarget_demonstrations(
             recordings,
             arm,
@@ -161,20 +170,23 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
                 retarget_task,
                 states,
                 lambda m: f"retarget-{m.source.name}",
-                on_done=lambda: observer.advance("retargeting"),
+                on_done=lambda: observer.advance("reading, retargeting"),
                 options=opts,
             ),
         )
+        observer.stage("condition sets, primitives", 2)
         cs = _value(
             condition_sets_task.with_options(**opts).submit(workspace, arm),
             "condition-sets",
             states,
         )
+        observer.advance("condition sets, primitives")
         setup = _value(
             set_up_case_task.with_options(**opts).submit(config.name, workspace, demos, arm, cs),
             "set-up-case",
             states,
         )
+        observer.advance("condition sets, primitives")
         t1 = time.perf_counter()
         seconds["ingestion"] = t1 - t0
         # ---- evolution (Chapter 3): the library's driver, offspring as cached tasks
@@ -184,11 +196,12 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         offspring_map = PrefectMap(
             offspring_task,
             states,
-            lambda t: f"offspring-{t.generation}-cs{t.index}",
+            lambda t, k, n: f"offspring-{t.generation}-{k}of{n}",
             on_progress=lambda items, done: observer.offspring(
                 items[0].generation, done, len(items)
             ),
             options=opts,
+            batch=config.offspring_batches or _workers(),
         )
 
         demonstrations = np.stack([d.p for d in demos])
@@ -207,6 +220,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         t2 = time.perf_counter()
         seconds["evolution"] = t2 - t1
         # ---- export (Section 3.3)
+        observer.stage("export", 1)
         database = _value(
             export_task.with_options(**opts).submit(
                 setup, config.evolution, evolution, arm, config.online
@@ -214,6 +228,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             "export",
             states,
         )
+        observer.advance("export")
         t3 = time.perf_counter()
         seconds["export"] = t3 - t2
         seconds["total"] = t3 - t0
@@ -226,25 +241,37 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             database=database,
             seconds=seconds,
         )
-        # ---- outputs: staged, then published
+        # ---- outputs: computed (or taken from the cache) as bytes, staged, then published
         observer.stage("outputs", 1)
+        made = _value(
+            outputs_task.with_options(**opts).submit(
+                replace(result, seconds={}),
+                config.n_check,
+                config.record,
+                config.seed,
+                arm.urdf_path,
+            ),
+            "outputs",
+            states,
+        )
+        report = dict(made.outputs.report)
+        report["seconds"] = dict(seconds)  # this run's stage times, not the cached ones
+        contents = dict(made.contents)
+        contents["report.json"] = json.dumps(report, indent=2).encode()
         with staged_directory(config.outputs) as staging:
-            outputs = write_case_outputs(result, staging, n_check=config.n_check)
-            names = sorted(outputs.files)
-            if config.record:
-                from .recording import record_run
-
-                rrd = record_run(
-                    result, staging / "review.rrd", seed=config.seed, urdf=arm.urdf_path
-                )
-                names.append(rrd.name)
-        published = {name: config.outputs / name for name in names}
-        outputs = replace(outputs, files={n: published[n] for n in outputs.files})
+            for name, data in contents.items():
+                atomic_write_bytes(staging / name, data)
+        published = {name: config.outputs / name for name in sorted(contents)}
+        outputs = replace(
+            made.outputs, files={n: published[n] for n in made.outputs.files}, report=report
+        )
         observer.advance("outputs")
         seconds["outputs"] = time.perf_counter() - t3
         run_id = uri = model = None
         if tracker is not None:
+            observer.stage("MLflow: metrics, artifacts, model", 1)
             tracker.finish(result, outputs, published, states=states)
+            observer.advance("MLflow: metrics, artifacts, model")
             run_id, uri, model = tracker.run_id, tracker.tracking_uri, tracker.model_uri
         return PipelineResult(
             case=result,

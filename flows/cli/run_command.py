@@ -72,9 +72,9 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     from pcaimit.workspace import case_for_arm, load_workspace
 
     from ..config import PipelineConfig, RobotSpec
-    from ..runners import make_task_runner
+    from ..runners import check_task_runner
 
-    make_task_runner(args.task_runner, workers=args.workers, dask_address=args.dask_address)
+    check_task_runner(args.task_runner, workers=args.workers, dask_address=args.dask_address)
     changes = {
         k: v
         for k, v in {
@@ -187,14 +187,40 @@ def summary(res: Any, wall: float, width: int | None = None) -> str:
 
 def quiet_mlflow() -> None:
     """MLflow configures its logger when imported; keep its INFO lines (store migration)
-    out of the progress display."""
+    out of the progress display. Also start MLflow's map of the installed packages in a
+    background thread: logging the database model checks its requirements against it,
+    and building it (a scan of every installed distribution) took 3-12 s of the run's end
+    (measured, quiet and loaded machine); here it overlaps the server's start-up."""
+    import threading
+
     import mlflow  # noqa: F401
 
     logging.getLogger("mlflow").setLevel(logging.WARNING)
 
+    def warm() -> None:
+        try:
+            from mlflow.utils import requirements_utils
+
+            requirements_utils._init_modules_to_packages_map()
+        except Exception:  # only a warm-up: the model logging builds it itself
+            pass
+
+    threading.Thread(target=warm, name="mlflow-packages-map", daemon=True).start()
+
+
+def _say(text: str) -> None:
+    """One progress line on stderr (before the bars start)."""
+    print(text, file=sys.stderr, flush=True)
+
 
 def run_command(args: argparse.Namespace) -> int:
-    """``pcaimit run``: every case in turn, on one Prefect server."""
+    """``pcaimit run``: every case in turn, on one Prefect server.
+
+    The inputs are checked first (without prefect); then the first progress line, and the
+    temporary Prefect server is launched so that it boots while prefect, mlflow and the
+    flow are imported (unless ``PREFECT_API_URL`` names a running server).
+    """
+    t0 = time.perf_counter()
     needed = {"prefect": "pipeline", "rich": "pipeline"}
     if not args.no_track:
         needed["mlflow"] = "pipeline"
@@ -204,6 +230,21 @@ def run_command(args: argparse.Namespace) -> int:
         needed["prefect_dask"] = "pipeline"
     _require(needed)
     configs = pipeline_configs(args)
+    from ..environment import TemporaryServer, outside_api_url
+
+    names = ", ".join(c.name for c in configs)
+    outside = outside_api_url()
+    early = None if outside else TemporaryServer.start()
+    where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
+    _say(f"[{names}] inputs checked; {where}, loading prefect and mlflow ...")
+    try:
+        return _run(args, configs, early, t0)
+    finally:
+        if early is not None:
+            early.stop()
+
+
+def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) -> int:
     if any(c.track for c in configs):
         quiet_mlflow()
     from ..environment import prefect_server, route_prefect_console_to_log
@@ -213,16 +254,23 @@ def run_command(args: argparse.Namespace) -> int:
     from .bars import Bars
 
     route_prefect_console_to_log()
-    with prefect_server():
+    t_imports = time.perf_counter() - t0
+    with prefect_server(started=early) as api:
+        _say(
+            f"[{', '.join(c.name for c in configs)}] Prefect API {api} ready "
+            f"({time.perf_counter() - t0:.1f} s; imports done at {t_imports:.1f} s)"
+        )
         logging.getLogger("distributed").setLevel(logging.WARNING)
         for cfg in configs:
             runner = make_task_runner(
                 args.task_runner, workers=args.workers, dask_address=args.dask_address
             )
-            t0 = time.perf_counter()
+            t1 = time.perf_counter()
             with Bars(cfg.name) as bars:
                 observe(bars)
                 res = run_pipeline(cfg, task_runner=runner)
                 bars.finish_generations()
-            print(summary(res, time.perf_counter() - t0), flush=True)
+            print(summary(res, time.perf_counter() - t1), flush=True)
+        if early is not None:
+            _say(f"[{', '.join(c.name for c in configs)}] stopping the temporary Prefect server")
     return 0
