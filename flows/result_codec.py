@@ -12,8 +12,10 @@ value a tagged node::
     {"$tuple": [...]}, {"$list": [...]}   sequences
     {"$dict": [[key, value], ...]}        a mapping (keys of any encodable type)
     {"$path": "/abs/file.c3d"}            a path
-    {"$dataclass": ["pcaimit.x.Y", {...}]} a dataclass of the ``pcaimit`` package, by its
-                                          ``__init__`` fields
+    {"$bytes": "base64"}                  bytes (a written output file's content)
+    {"$dataclass": ["pcaimit.x.Y", {...}]} a dataclass of the ``pcaimit`` or
+                                          ``pcaimit_flows`` package, by its ``__init__``
+                                          fields
     {"$basis": {...}}, {"$database": {...}}, {"$arm": {...}}
                                           the three classes that are not dataclasses
                                           (MotionBasis, MotionDatabase, Arm), by their
@@ -23,10 +25,10 @@ value a tagged node::
 
 Decoding builds objects only of these kinds: arrays from bytes (numeric, bool or text
 dtypes; no object or structured arrays), and instances of dataclasses defined in
-``pcaimit`` modules through their constructors, so a record can neither run code nor name
-an arbitrary class. :class:`ProjectSerializer` is this codec as a Prefect serializer
-(``type: "pcaimit"``); :mod:`pcaimit_flows.signed_results` makes sure that Prefect reads
-only records written with it.
+``pcaimit`` and ``pcaimit_flows`` modules through their constructors, so a record can
+neither run code nor name an arbitrary class. :class:`ProjectSerializer` is this codec as
+a Prefect serializer (``type: "pcaimit"``); :mod:`pcaimit_flows.signed_results` makes sure
+that Prefect reads only records written with it.
 """
 
 from __future__ import annotations
@@ -61,9 +63,11 @@ def _qualname(cls: type) -> str:
 
 
 def _project_class(name: str) -> type:
-    """The class ``name`` (``"pcaimit.module.Class"``) of a ``pcaimit`` module."""
+    """The class ``name`` (``"pcaimit.module.Class"``) of a ``pcaimit`` or ``pcaimit_flows``
+    module."""
     module, _, qual = name.rpartition(".")
-    if not (module == "pcaimit" or module.startswith("pcaimit.")) or not qual.isidentifier():
+    package = module.partition(".")[0]
+    if package not in ("pcaimit", "pcaimit_flows") or not qual.isidentifier():
         raise RecordFormatError(f"class {name!r} is not a class of the pcaimit package")
     try:
         cls = getattr(importlib.import_module(module), qual)
@@ -99,6 +103,8 @@ def _encode(obj: Any) -> Any:
         return _encode_array(obj)
     if isinstance(obj, Path):
         return {"$path": str(obj)}
+    if isinstance(obj, bytes):
+        return {"$bytes": base64.b64encode(obj).decode()}
     if isinstance(obj, tuple) and not hasattr(obj, "_fields"):
         return {"$tuple": [_encode(v) for v in obj]}
     if isinstance(obj, list):
@@ -232,6 +238,13 @@ def _decode(node: Any, where: str) -> Any:
         if not isinstance(body, str):
             raise RecordFormatError(f"{where}: a path is a string")
         return Path(body)
+    if tag == "$bytes":
+        if not isinstance(body, str):
+            raise RecordFormatError(f"{where}: $bytes holds base64 text")
+        try:
+            return base64.b64decode(body.encode("ascii"), validate=True)
+        except (ValueError, UnicodeEncodeError):
+            raise RecordFormatError(f"{where}: $bytes is not base64") from None
     if tag == "$dataclass":
         if not (isinstance(body, list) and len(body) == 2 and isinstance(body[0], str)):
             raise RecordFormatError(f"{where}: $dataclass is [class, fields]")

@@ -115,6 +115,24 @@ def test_codec_round_trips_the_project_types_exactly(tmp_path):
     assert none is None and back["text"].tolist() == ["ab", "c"]
 
 
+def test_codec_round_trips_the_outputs_task_result_with_file_bytes():
+    from pathlib import Path
+
+    from pcaimit_flows.tasks import OutputFiles
+
+    from pcaimit.case_study import CaseOutputs
+    from pcaimit.case_study.online_check import OnlineCheck
+    from pcaimit.human_likeness import HumanLikenessSummary
+
+    summary = HumanLikenessSummary(3, -1.4, 1.0, 1.9, 10.0, 0.2, 0.05)
+    check = OnlineCheck(200, 195, 200, 0.0, 43.5, 56.8, 0.2, summary)
+    outputs = CaseOutputs({"database.npz": Path("/runs/table/database.npz")}, {"a": 1}, check)
+    value = OutputFiles({"database.npz": bytes(range(256)), "empty": b""}, outputs)
+    back = decode(encode(value))
+    assert back == value and type(back.contents["empty"]) is bytes
+    assert type(back) is OutputFiles and back.outputs.online_check == check
+
+
 def test_codec_round_trips_an_arm_to_the_same_digest():
     arm = Arm.default()
     back = decode(encode(arm))
@@ -144,6 +162,12 @@ def test_codec_round_trips_an_arm_to_the_same_digest():
             "8 bytes of data for shape [2]",
         ),
         (b'{"format": "pcaimit-result-1", "value": {"$pickle": "gAQ="}}', "unknown tag '$pickle'"),
+        (b'{"format": "pcaimit-result-1", "value": {"$bytes": 5}}', "$bytes holds base64 text"),
+        (b'{"format": "pcaimit-result-1", "value": {"$bytes": "a!"}}', "$bytes is not base64"),
+        (
+            b'{"format": "pcaimit-result-1", "value": {"$dataclass": ["pcaimit_flowsx.a.B", {}]}}',
+            "not a class of the pcaimit package",
+        ),
         (b'{"format": "pcaimit-result-1", "value": {"a": 1}}', "unknown tag 'a'"),
         (b'{"format": "pcaimit-result-1", "value": [1, 2]}', "expected a tagged value"),
     ],
