@@ -375,3 +375,37 @@ def test_outside_the_workspace_names_the_flag(workdir, capsys, database):
         capsys, ["generate", "--db", str(database), "--target", "0.9", "0.9", "0.9"]
     )
     assert "pass --nearest to use the nearest region" in line and "nearest=True" not in line
+
+
+@pytest.mark.pipeline
+def test_run_with_the_thesis_method_end_to_end(workdir, capsys):
+    """``pcaimit run --method thesis``: the literal Eq. 3.2-3.6 through the whole pipeline,
+    recorded in the database's manifest and as the MLflow param ``method``."""
+    import mlflow
+
+    rc = main(
+        [
+            "run",
+            "--method",
+            "thesis",
+            "--case",
+            "table",
+            "--max-generations",
+            "1",
+            "--max-iterations",
+            "3",
+            "--n-check",
+            "5",
+            "--no-record",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    db = MotionDatabase.load(workdir / "runs" / "table" / "database.npz")
+    config = db.metadata["config"]
+    assert config["method"] == "thesis" and config["n_components"] == 4
+    assert config["average_never_rises"] is False and config["max_iterations"] == 3
+    client = mlflow.MlflowClient(os.environ["MLFLOW_TRACKING_URI"])
+    (experiment,) = [e for e in client.search_experiments() if e.name == "pcaimit-table"]
+    (run,) = client.search_runs([experiment.experiment_id])
+    assert run.data.params["method"] == "thesis" and run.info.status == "FINISHED"
