@@ -659,7 +659,7 @@ def _wait_for_mlflow_run(tmp_path: Path, proc: subprocess.Popen[str], timeout: f
 @pytest.mark.pipeline
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_run_ends_with_one_line_and_a_killed_mlflow_run(tmp_path, sig):
-    proc = _cli(tmp_path, "--max-generations", "4")
+    proc = _cli(tmp_path, "--max-generations", "12")
     try:
         client, run = _wait_for_mlflow_run(tmp_path, proc)
         time.sleep(2.0)
@@ -678,7 +678,7 @@ def test_kill_9_then_the_next_run_marks_the_stale_run_killed(tmp_path):
     from mlflow.tracking import MlflowClient
     from pcaimit_flows.stale_runs import mark_stale_runs
 
-    proc = _cli(tmp_path, "--max-generations", "4")
+    proc = _cli(tmp_path, "--max-generations", "12")
     try:
         client, run = _wait_for_mlflow_run(tmp_path, proc)
         proc.kill()

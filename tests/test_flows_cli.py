@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -405,7 +406,9 @@ def test_run_with_the_thesis_method_end_to_end(workdir, capsys):
     config = db.metadata["config"]
     assert config["method"] == "thesis" and config["n_components"] == 4
     assert config["average_never_rises"] is False and config["max_iterations"] == 3
-    client = mlflow.MlflowClient(os.environ["MLFLOW_TRACKING_URI"])
-    (experiment,) = [e for e in client.search_experiments() if e.name == "pcaimit-table"]
-    (run,) = client.search_runs([experiment.experiment_id])
+    # the run and its store as the summary names them (another test of this process may
+    # have set MLflow's global tracking URI)
+    run_id = re.search(r"MLflow run\s+(\w+) in experiment pcaimit-table", out).group(1)
+    uri = re.search(r"--backend-store-uri\s+(\S+)", out).group(1)
+    run = mlflow.MlflowClient(uri).get_run(run_id)
     assert run.data.params["method"] == "thesis" and run.info.status == "FINISHED"

@@ -329,7 +329,7 @@ def test_a_planted_record_in_a_real_store_is_recomputed_not_run(tmp_path):
         assert not any(b"pickle" in p.read_bytes() for p in records)
         planted = next(p for p in records if p.name.startswith("condition-sets-"))
         planted.write_bytes(_pickle_record(marker, str(planted)))
-        edited = next(p for p in records if p.name.startswith("read-"))
+        edited = next(p for p in records if p.name.startswith("retarget-"))
         raw = edited.read_bytes()
         mid = len(raw) // 2
         edited.write_bytes(raw[:mid] + bytes([raw[mid] ^ 1]) + raw[mid + 1 :])
@@ -337,7 +337,7 @@ def test_a_planted_record_in_a_real_store_is_recomputed_not_run(tmp_path):
     assert not marker.exists(), "the planted record ran"
     assert second.states["condition-sets"] == "Completed"
     recomputed = {k for k, v in second.states.items() if v == "Completed"}
-    assert "condition-sets" in recomputed and any(k.startswith("read-") for k in recomputed)
+    assert "condition-sets" in recomputed and any(k.startswith("retarget-") for k in recomputed)
     assert second.states["export"] in ("Cached", "Completed")
     assert first.states["condition-sets"] == "Completed"
     assert (cfg.outputs / "database.npz").read_bytes() == kept
