@@ -34,8 +34,10 @@ def lab_fixture(name: str) -> Path:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Temporary Prefect home and result store for the session (before prefect is imported);
-    analytics and telemetry off; no outside Prefect API or MLflow store."""
+    """Temporary Prefect home, result store and MLflow store for the session (before prefect
+    is imported); analytics and telemetry off; no outside Prefect API. Runs of tests that
+    set no store of their own go to the session's MLflow store, not to ``mlflow.db`` in the
+    working directory (the checkout)."""
     global _SESSION_HOME
     _SESSION_HOME = Path(tempfile.mkdtemp(prefix="pcaimit-tests-"))
     for key, value in {
@@ -47,10 +49,10 @@ def pytest_configure(config: pytest.Config) -> None:
         "PREFECT_LOGGING_LEVEL": "WARNING",
         # the HMAC key of the result stores, not the user's own
         "PCAIMIT_RESULT_KEY_FILE": str(_SESSION_HOME / "result-store.key"),
+        "MLFLOW_TRACKING_URI": f"sqlite:///{_SESSION_HOME / 'mlflow.db'}",
     }.items():
         os.environ[key] = value
     os.environ.pop("PREFECT_API_URL", None)
-    os.environ.pop("MLFLOW_TRACKING_URI", None)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:

@@ -628,7 +628,14 @@ def _cli(tmp_path: Path, *args: str) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a test session started in the background of a non-interactive shell inherits
+        # SIGINT ignored, and Python then installs no KeyboardInterrupt handler: restore it
+        preexec_fn=_default_sigint,
     )
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for_mlflow_run(tmp_path: Path, proc: subprocess.Popen[str], timeout: float = 180):
