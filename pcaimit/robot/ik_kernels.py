@@ -21,11 +21,48 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["geometric_ik", "inverse_augmented_jacobian_kernel"]
+__all__ = ["compose_joint_pose", "geometric_ik", "inverse_augmented_jacobian_kernel"]
 
 _TWO_PI = 2.0 * math.pi
 # mirrors of the numpy path's constants (passed in from there would cost a call each)
 _OK, _TOO_FAR, _TOO_CLOSE, _JOINT_LIMIT = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def compose_joint_pose(
+    ra: NDArray[np.float64],
+    ta: NDArray[np.float64],
+    ri: NDArray[np.float64],
+    axis: NDArray[np.float64],
+    origin: NDArray[np.float64],
+    angle: float,
+) -> None:
+    """``G_acc <- G_acc G_i``: the chain pose ``(ra, ta)`` (rotation ``(3, 3)``, translation
+    ``(3,)``, updated in place) followed by a rotation by ``angle`` [rad] about the unit
+    ``axis`` through ``origin`` [m] (:meth:`pcaimit.robot.kinematics.ChainGeometry.pose`);
+    ``ri`` ``(3, 3)`` is scratch space and holds the joint's rotation afterwards."""
+    ax, ay, az = axis[0], axis[1], axis[2]
+    s, c = math.sin(angle), math.cos(angle)
+    v = 1.0 - c
+    ri[0, 0] = 1.0 + v * (-(az * az) - ay * ay)
+    ri[0, 1] = s * -az + v * (ay * ax)
+    ri[0, 2] = s * ay + v * (az * ax)
+    ri[1, 0] = s * az + v * (ax * ay)
+    ri[1, 1] = 1.0 + v * (-(az * az) - ax * ax)
+    ri[1, 2] = s * -ax + v * (az * ay)
+    ri[2, 0] = s * -ay + v * (ax * az)
+    ri[2, 1] = s * ax + v * (ay * az)
+    ri[2, 2] = 1.0 + v * (-(ay * ay) - ax * ax)
+    o = origin
+    d0 = o[0] - (ri[0, 0] * o[0] + ri[0, 1] * o[1] + ri[0, 2] * o[2])
+    d1 = o[1] - (ri[1, 0] * o[0] + ri[1, 1] * o[1] + ri[1, 2] * o[2])
+    d2 = o[2] - (ri[2, 0] * o[0] + ri[2, 1] * o[1] + ri[2, 2] * o[2])
+    for r in range(3):
+        ta[r] += ra[r, 0] * d0 + ra[r, 1] * d1 + ra[r, 2] * d2
+    for r in range(3):
+        x0, x1, x2 = ra[r, 0], ra[r, 1], ra[r, 2]
+        for m in range(3):
+            ra[r, m] = x0 * ri[0, m] + x1 * ri[1, m] + x2 * ri[2, m]
 
 
 @njit(cache=True)
@@ -422,28 +459,7 @@ def inverse_augmented_jacobian_kernel(
             for m in range(3):
                 ra[r, m] = 1.0 if r == m else 0.0
         for i in range(n_joints):
-            ax, ay, az = axes[i, 0], axes[i, 1], axes[i, 2]
-            s, c = math.sin(q[t, i]), math.cos(q[t, i])
-            v = 1.0 - c
-            ri[0, 0] = 1.0 + v * (-(az * az) - ay * ay)
-            ri[0, 1] = s * -az + v * (ay * ax)
-            ri[0, 2] = s * ay + v * (az * ax)
-            ri[1, 0] = s * az + v * (ax * ay)
-            ri[1, 1] = 1.0 + v * (-(az * az) - ax * ax)
-            ri[1, 2] = s * -ax + v * (az * ay)
-            ri[2, 0] = s * -ay + v * (ax * az)
-            ri[2, 1] = s * ax + v * (ay * az)
-            ri[2, 2] = 1.0 + v * (-(ay * ay) - ax * ax)
-            o = origins[i]
-            d0 = o[0] - (ri[0, 0] * o[0] + ri[0, 1] * o[1] + ri[0, 2] * o[2])
-            d1 = o[1] - (ri[1, 0] * o[0] + ri[1, 1] * o[1] + ri[1, 2] * o[2])
-            d2 = o[2] - (ri[2, 0] * o[0] + ri[2, 1] * o[1] + ri[2, 2] * o[2])
-            for r in range(3):
-                ta[r] += ra[r, 0] * d0 + ra[r, 1] * d1 + ra[r, 2] * d2
-            for r in range(3):
-                x0, x1, x2 = ra[r, 0], ra[r, 1], ra[r, 2]
-                for m in range(3):
-                    ra[r, m] = x0 * ri[0, m] + x1 * ri[1, m] + x2 * ri[2, m]
+            compose_joint_pose(ra, ta, ri, axes[i], origins[i], q[t, i])
             for r in range(3):
                 trans[i, r] = ta[r]
                 for m in range(3):

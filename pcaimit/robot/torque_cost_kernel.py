@@ -30,11 +30,11 @@ the three products against Pinocchio's ``rnea`` and ``computeRNEADerivatives`` t
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from pcaimit.robot.ik_kernels import compose_joint_pose
 
 __all__ = ["cost_gradient", "rnea_adjoint", "trajectory_derivatives"]
 
@@ -190,27 +190,7 @@ def rnea_adjoint(
             S[i, 4] = p2 * z0 - p0 * z2
             S[i, 5] = p0 * z1 - p1 * z0
             # G_acc * G_i (kinematics.ChainGeometry.pose)
-            ax, ay, az = b[0], b[1], b[2]
-            sn, cs = math.sin(q[t, i]), math.cos(q[t, i])
-            vv = 1.0 - cs
-            ri[0, 0] = 1.0 + vv * (-(az * az) - ay * ay)
-            ri[0, 1] = sn * -az + vv * (ay * ax)
-            ri[0, 2] = sn * ay + vv * (az * ax)
-            ri[1, 0] = sn * az + vv * (ax * ay)
-            ri[1, 1] = 1.0 + vv * (-(az * az) - ax * ax)
-            ri[1, 2] = sn * -ax + vv * (az * ay)
-            ri[2, 0] = sn * -ay + vv * (ax * az)
-            ri[2, 1] = sn * ax + vv * (ay * az)
-            ri[2, 2] = 1.0 + vv * (-(ay * ay) - ax * ax)
-            d0 = o[0] - (ri[0, 0] * o[0] + ri[0, 1] * o[1] + ri[0, 2] * o[2])
-            d1 = o[1] - (ri[1, 0] * o[0] + ri[1, 1] * o[1] + ri[1, 2] * o[2])
-            d2 = o[2] - (ri[2, 0] * o[0] + ri[2, 1] * o[1] + ri[2, 2] * o[2])
-            for r in range(3):
-                ta[r] += ra[r, 0] * d0 + ra[r, 1] * d1 + ra[r, 2] * d2
-            for r in range(3):
-                x0, x1, x2 = ra[r, 0], ra[r, 1], ra[r, 2]
-                for c in range(3):
-                    ra[r, c] = x0 * ri[0, c] + x1 * ri[1, c] + x2 * ri[2, c]
+            compose_joint_pose(ra, ta, ri, b, o, q[t, i])
             cm = com0[i]
             for r in range(3):
                 com[i, r] = ra[r, 0] * cm[0] + ra[r, 1] * cm[1] + ra[r, 2] * cm[2] + ta[r]
