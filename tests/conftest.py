@@ -28,6 +28,24 @@ NO_LAB_FIXTURES = f"no lab recordings: set {FIXTURES_ENV} to their folder"
 _SESSION_HOME: Path | None = None
 
 
+def processes_with_env(entry: str) -> dict[int, str]:
+    """pid -> command line of every other process whose environment holds ``entry``
+    (``"NAME=value"``), read from ``/proc`` (what a test leaves behind)."""
+    out = {}
+    want = entry.encode()
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            env = (proc / "environ").read_bytes().split(b"\0")
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if want in env:
+            out[int(proc.name)] = cmd
+    return out
+
+
 def lab_fixture(name: str) -> Path:
     """Path of one lab recording (may not exist: the caller skips on ``is_file()``)."""
     return (LAB_FIXTURES or Path("/nonexistent")) / name

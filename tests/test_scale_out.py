@@ -21,6 +21,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from conftest import processes_with_env
 
 pytestmark = pytest.mark.pipeline
 
@@ -32,23 +33,6 @@ def _free_port() -> int:
     with contextlib.closing(socket.socket(socket.AF_INET, socket.SOCK_STREAM)) as sock:
         sock.bind(("127.0.0.1", 0))
         return int(sock.getsockname()[1])
-
-
-def _marked(marker: str) -> dict[int, str]:
-    """pid -> command line of every process whose environment holds ``marker``."""
-    out = {}
-    want = marker.encode()
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            env = (entry / "environ").read_bytes().split(b"\0")
-            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if want in env:
-            out[int(entry.name)] = cmd
-    return out
 
 
 def _wait_for(check, what: str, timeout: float = 120.0) -> None:
@@ -190,10 +174,10 @@ def test_readme_multi_machine_recipe_on_one_machine(tmp_path):
                     os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
         deadline = time.monotonic() + 10
-        left = _marked(marker)
+        left = processes_with_env(marker)
         while left and time.monotonic() < deadline:
             time.sleep(0.2)
-            left = _marked(marker)
+            left = processes_with_env(marker)
         for pid in left:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)

@@ -11,25 +11,14 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import processes_with_env
 
 pytestmark = pytest.mark.pipeline
 
 
 def _processes_with_home(home: Path) -> dict[int, str]:
     """pid -> command line of every process whose environment has ``PREFECT_HOME=home``."""
-    out = {}
-    want = f"PREFECT_HOME={home}".encode()
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            env = (entry / "environ").read_bytes().split(b"\0")
-            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if want in env:
-            out[int(entry.name)] = cmd
-    return out
+    return processes_with_env(f"PREFECT_HOME={home}")
 
 
 @pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")
