@@ -47,6 +47,18 @@ from pydantic import Field
 
 __all__ = ["FORMAT", "ProjectSerializer", "RecordFormatError", "decode", "encode"]
 
+#: What a MotionBasis and a MotionDatabase are stored as: their constructor arguments, by name.
+_BASIS_FIELDS = (
+    "mean",
+    "components",
+    "explained_variance_ratio",
+    "dt",
+    "training",
+    "gaussian",
+    "prior_selection",
+)
+_DATABASE_FIELDS = ("clusters", "workspace", "start", "dt", "arm", "metadata", "online")
+
 #: The version tag of the JSON document (``{"format": FORMAT, "value": ...}``).
 FORMAT = "pcaimit-result-1"
 
@@ -122,29 +134,9 @@ def _encode(obj: Any) -> Any:
             }
         }
     if isinstance(obj, MotionBasis):
-        return {
-            "$basis": {
-                "mean": _encode(obj.mean),
-                "components": _encode(obj.components),
-                "explained_variance_ratio": _encode(obj.explained_variance_ratio),
-                "dt": _encode(obj.dt),
-                "training": _encode(obj.training),
-                "gaussian": _encode(obj.gaussian),
-                "prior_selection": _encode(obj.prior_selection),
-            }
-        }
+        return {"$basis": {name: _encode(getattr(obj, name)) for name in _BASIS_FIELDS}}
     if isinstance(obj, MotionDatabase):
-        return {
-            "$database": {
-                "clusters": _encode(obj.clusters),
-                "workspace": _encode(obj.workspace),
-                "start": _encode(obj.start),
-                "dt": _encode(obj.dt),
-                "arm": _encode(obj.arm),
-                "metadata": _encode(obj.metadata),
-                "online": _encode(obj.online),
-            }
-        }
+        return {"$database": {name: _encode(getattr(obj, name)) for name in _DATABASE_FIELDS}}
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         cls = type(obj)
         if _project_class(_qualname(cls)) is not cls:  # pragma: no cover - defensive
@@ -256,16 +248,7 @@ def _decode(node: Any, where: str) -> Any:
     if tag == "$basis":
         from pcaimit.reconstruction import MotionBasis
 
-        names = (
-            "mean",
-            "components",
-            "explained_variance_ratio",
-            "dt",
-            "training",
-            "gaussian",
-            "prior_selection",
-        )
-        f = _fields(body, names, f"{where}.MotionBasis")
+        f = _fields(body, _BASIS_FIELDS, f"{where}.MotionBasis")
         return MotionBasis(
             f["mean"],
             f["components"],
@@ -278,8 +261,7 @@ def _decode(node: Any, where: str) -> Any:
     if tag == "$database":
         from pcaimit.database import MotionDatabase
 
-        names = ("clusters", "workspace", "start", "dt", "arm", "metadata", "online")
-        f = _fields(body, names, f"{where}.MotionDatabase")
+        f = _fields(body, _DATABASE_FIELDS, f"{where}.MotionDatabase")
         return MotionDatabase(
             f["clusters"],
             f["workspace"],
