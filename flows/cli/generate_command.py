@@ -24,7 +24,17 @@ def generate_command(args: argparse.Namespace) -> int:
     """
     import os
 
-    os.environ.setdefault("PCAIMIT_KERNELS", "numpy")
+    chosen = "PCAIMIT_KERNELS" in os.environ
+    if not chosen:  # for this command only: main() may be called from a longer process
+        os.environ["PCAIMIT_KERNELS"] = "numpy"
+    try:
+        return _generate(args)
+    finally:
+        if not chosen:
+            os.environ.pop("PCAIMIT_KERNELS", None)
+
+
+def _generate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pcaimit.database import MotionDatabase, write_motion_csv
