@@ -118,17 +118,31 @@ def sparc(
 def speed_peaks(v: ArrayLike, *, height: float = 0.1) -> int:
     """Number of local maxima of ``v / max v`` above ``height`` (1 for a single bell).
 
-    A plateau counts once (:func:`scipy.signal.find_peaks`); a maximum at the first or last
-    sample does not count as a peak.
-    """
-    from scipy.signal import find_peaks  # imported here: scipy.signal takes 0.5-1.3 s
+    The rule of :func:`scipy.signal.find_peaks` with ``height``: a sample above both
+    neighbours is a peak, a plateau (equal samples) rising from one side and falling on
+    the other counts once, and a maximum at the first or last sample (or a plateau that
+    reaches either end) does not count. Computed here with numpy on the run-length
+    compressed signal: scipy.signal alone takes 0.5-1.3 s to import, more than every
+    trajectory of a run takes to count.
 
-    x = np.asarray(v, dtype=np.float64)
-    top = x.max()
+    Args:
+        v: speed profile, shape ``(n_steps,)``, any unit (non-negative).
+        height: threshold relative to the maximum.
+    """
+    x = np.asarray(v, dtype=np.float64).ravel()
+    top = x.max() if x.size else 0.0
     if not top > 0:
         return 0
-    peaks, _ = find_peaks(x / top, height=height)
-    return int(peaks.size)
+    x = x / top
+    # one sample per run of equal values: plateaus become single samples
+    keep = np.ones(x.size, dtype=bool)
+    keep[1:] = x[1:] != x[:-1]
+    r = x[keep]
+    if r.size < 3:
+        return 0
+    mid = r[1:-1]
+    peak = (mid > r[:-2]) & (mid > r[2:]) & (mid >= height)
+    return int(np.count_nonzero(peak))
 
 
 def peak_mean_speed(v: ArrayLike) -> float:

@@ -147,3 +147,22 @@ def test_figure_has_torque_and_four_measures() -> None:
         online={"table": s},
     )
     assert len(fig.axes) == 5
+
+
+def test_speed_peaks_follows_find_peaks_rule_on_random_and_plateau_signals() -> None:
+    """The numpy count agrees with :func:`scipy.signal.find_peaks` (height) on noisy,
+    quantised (plateaus, flat ends) and constant signals; it fails if plateaus counted per
+    sample or an end maximum counted."""
+    from scipy.signal import find_peaks
+
+    rng = np.random.default_rng(7)
+    signals = [rng.random(n) for n in (1, 2, 3, 5, 50, 201)]
+    signals += [np.round(rng.random(201) * 4) / 4 for _ in range(20)]  # many plateaus
+    signals += [np.r_[1.0, 1.0, 0.5, 0.8, 0.8, 0.8, 0.2, 1.0], np.zeros(9), np.ones(9)]
+    signals += [np.r_[0.0, 0.05, 0.0, 1.0, 0.0], np.r_[0.0, 2.0, 2.0, 2.0, 0.0]]
+    for v in signals:
+        top = v.max()
+        expected = 0 if not top > 0 else find_peaks(v / top, height=0.1)[0].size
+        assert speed_peaks(v) == expected, v
+    assert speed_peaks(np.r_[0.0, 1.0, 1.0, 0.0]) == 1
+    assert speed_peaks(np.r_[1.0, 1.0, 0.0, 0.5, 0.0]) == 1  # the flat start is no peak
