@@ -34,10 +34,14 @@ __all__ = [
 
 
 def save_figure(fig: Figure, path: Path) -> Path:
-    """Save a figure as PNG (110 dpi) atomically; returns ``path``."""
-    return write_atomic(
-        path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
-    )
+    """Save a figure as PNG (110 dpi) atomically; returns ``path``.
+
+    A figure without a layout engine is cropped to its contents (``bbox_inches="tight"``);
+    one with a layout engine (constrained layout) already fits its panels to the figure,
+    and cropping it would cost a second full draw (0.3-0.6 s for a case's 3-D figures).
+    """
+    tight = "tight" if fig.get_layout_engine() is None else None
+    return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches=tight))
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
@@ -54,8 +58,32 @@ def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[n
 
 
 def _draw_box(ax: Any, lower: Sequence[float], upper: Sequence[float], **style: Any) -> None:
-    for e in _box_edges(lower, upper):
-        ax.plot(e[:, 0], e[:, 1], e[:, 2], **style)
+    _draw_paths(ax, _box_edges(lower, upper), **style)
+
+
+def _draw_paths(ax: Any, paths: Sequence[NDArray[np.float64]], **style: Any) -> None:
+    """Polylines ``(n_points, 2 or 3)`` as one line collection on a 2-D or 3-D axes.
+
+    One artist for all of them: a 3-D panel projects and draws each artist separately, so
+    the paths of a database drawn as one line each took most of a case's figure time
+    (4.3 s of the table case's Fig. 4.1, 1.2 s with collections).
+    """
+    if not len(paths):
+        return
+    if paths[0].shape[1] == 3:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+        ax.add_collection3d(Line3DCollection(list(paths), **style))
+    else:
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(list(paths), **style))
+        ax.autoscale_view()
+
+
+def _chains(m: dict[str, Any], frames: NDArray[np.intp], dims: slice | list[int]) -> list[Any]:
+    """Shoulder-elbow-wrist polylines of the arm at ``frames``, in the coordinates ``dims``."""
+    return [np.stack([m["shoulder"][f], m["elbow"][f], m["wrist"][f]])[:, dims] for f in frames]
 
 
 def _draw_scene(ax: Any, workspace: Workspace, furniture: Sequence[Box]) -> None:
@@ -100,16 +128,16 @@ def figure_primitives_by_generation(
     for i, (gen, P, is_demo) in enumerate(snapshots):
         ax = fig.add_subplot(1, n + 2, i + 1, projection="3d")
         _draw_scene(ax, workspace, workspace.furniture)
-        for traj, demo in zip(P, is_demo, strict=True):
-            ax.plot(*traj[:, :3].T, color="tab:blue" if demo else "tab:orange", lw=0.7)
+        for demo, color in ((True, "tab:blue"), (False, "tab:orange")):
+            _draw_paths(ax, [t[:, :3] for t in P[is_demo == demo]], color=color, lw=0.7)
         ax.scatter(*condition_xyz[reachable].T, s=6, color="k")
         ax.scatter(*condition_xyz[~reachable].T, s=12, color="r", marker="x")
         ax.set_title(f"generation {gen}: {len(P)} primitives")
     gen, P, is_demo = snapshots[-1]
     for j, (a, b, name) in enumerate(((0, 1, "top view (x-y)"), (0, 2, "side view (x-z)"))):
         ax2 = fig.add_subplot(1, n + 2, n + 1 + j)
-        for traj, demo in zip(P, is_demo, strict=True):
-            ax2.plot(traj[:, a], traj[:, b], color="tab:blue" if demo else "tab:orange", lw=0.7)
+        for demo, color in ((True, "tab:blue"), (False, "tab:orange")):
+            _draw_paths(ax2, [t[:, [a, b]] for t in P[is_demo == demo]], color=color, lw=0.7)
         ax2.scatter(condition_xyz[reachable, a], condition_xyz[reachable, b], s=6, color="k")
         ax2.scatter(
             condition_xyz[~reachable, a], condition_xyz[~reachable, b], s=12, color="r", marker="x"
@@ -195,25 +223,21 @@ def figure_generated_motions(
     fig = Figure(figsize=(13.5, 4.6 * len(motions)), layout="constrained")
     for r, m in enumerate(motions):
         frames = np.linspace(0, len(m["wrist"]) - 1, n_poses).round().astype(int)
+        # the arm in grey, fading in with time (alpha 0.4 at the start, 1 at the end)
+        shades = [(0.3, 0.3, 0.3, 0.4 + 0.6 * f / max(frames[-1], 1)) for f in frames]
         views = ((None, "3D"), ((0, 1), "front view (y-z)"), ((0, 2), "side view (x-z)"))
         for c, (axes, name) in enumerate(views):
             if axes is None:
                 ax = fig.add_subplot(len(motions), 3, 3 * r + 1, projection="3d")
                 _draw_scene(ax, workspace, workspace.furniture)
                 _draw_box(ax, m["region"][0], m["region"][1], color="tab:green", lw=1.2)
-                for f in frames:
-                    chain = np.stack([m["shoulder"][f], m["elbow"][f], m["wrist"][f]])
-                    ax.plot(*chain.T, color="0.3", lw=1.5, alpha=0.4 + 0.6 * f / frames[-1])
+                _draw_paths(ax, _chains(m, frames, slice(0, 3)), colors=shades, lw=1.5)
                 ax.plot(*m["wrist"].T, color="tab:red", lw=1.2)
                 ax.set_title(m["label"])
                 continue
             a, b = (1, 2) if name.startswith("front") else (0, 2)
             ax2 = fig.add_subplot(len(motions), 3, 3 * r + c + 1)
-            for f in frames:
-                chain = np.stack([m["shoulder"][f], m["elbow"][f], m["wrist"][f]])
-                ax2.plot(
-                    chain[:, a], chain[:, b], color="0.3", lw=1.5, alpha=0.4 + 0.6 * f / frames[-1]
-                )
+            _draw_paths(ax2, _chains(m, frames, [a, b]), colors=shades, lw=1.5)
             ax2.plot(m["wrist"][:, a], m["wrist"][:, b], color="tab:red", lw=1.2)
             lo, hi = m["region"]
             ax2.add_patch(
