@@ -23,6 +23,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from .server_database import ServerDatabase
 from .server_watchdog import start_watchdog
 
 __all__ = [
@@ -175,6 +176,8 @@ class TemporaryServer:
         self.process: subprocess.Popen[bytes] | None = None
         self.guard: subprocess.Popen[bytes] | None = None
         self.started = 0.0
+        self.database: ServerDatabase | None = None
+        self.created: list[Path] = []  # files this server's launch created (see abandon)
 
     @property
     def api_url(self) -> str:
@@ -193,14 +196,23 @@ class TemporaryServer:
         if spec is None or spec.origin is None:
             raise ModuleNotFoundError("prefect")
         self.port = _free_port()
+        log = _server_log()
+        if not log.exists():
+            self.created.append(log)
+        if self.database is None:
+            # a new run folder starts from the migrated template (server_database)
+            self.database = ServerDatabase.prepare(log.parent)
+            if self.database.from_template and self.database.path is not None:
+                self.created.extend(self.database.files())
         env = {
             **os.environ,
             "PREFECT_UI_ENABLED": "0",
             "PREFECT__SERVER_EPHEMERAL": "1",
             "PREFECT__SERVER_FINAL": "1",
+            **self.database.env,
         }
         env.pop("PREFECT_API_URL", None)
-        with open(_server_log(), "ab") as log:
+        with open(log, "ab") as out:
             self.process = subprocess.Popen(
                 [
                     sys.executable,
@@ -221,7 +233,7 @@ class TemporaryServer:
                 ],
                 env=env,
                 stdin=subprocess.DEVNULL,
-                stdout=log,
+                stdout=out,
                 stderr=subprocess.STDOUT,
             )
         self.started = time.monotonic()
@@ -245,10 +257,15 @@ class TemporaryServer:
                 self._launch()
                 continue
             if code is not None:
+                if self.database is not None and self.database.failed():
+                    self._launch()  # it skipped its migrations: once more, the default way
+                    continue
                 raise RuntimeError(
                     f"the temporary Prefect server exited with status {code} (see {_server_log()})"
                 )
             if _answers(self.api_url, timeout=1.0):
+                if self.database is not None:
+                    self.database.answered()
                 return self.api_url
             time.sleep(0.05)
         self.stop()
@@ -256,6 +273,17 @@ class TemporaryServer:
             f"the temporary Prefect server did not answer within {timeout:.0f} s "
             f"(see {_server_log()})"
         )
+
+    def abandon(self) -> None:
+        """Stop a server that was never used (the run's inputs were bad) and remove the
+        files its launch created (its log, a database copied from the template), so that
+        a refused command leaves the folder as it was. The server is stopped seconds
+        before it would have created a database of its own."""
+        self.stop()
+        for path in self.created:
+            with contextlib.suppress(OSError):
+                path.unlink()
+        self.created = []
 
     def stop(self) -> None:
         """Stop the server (SIGTERM, SIGKILL after 5 s) and its guard."""

@@ -53,7 +53,8 @@ def lab_fixture(name: str) -> Path:
 
 def pytest_configure(config: pytest.Config) -> None:
     """Temporary Prefect home, result store and MLflow store for the session (before prefect
-    is imported); analytics and telemetry off; no outside Prefect API. Runs of tests that
+    is imported), user cache folder (the Prefect database template); analytics and
+    telemetry off; no outside Prefect API. Runs of tests that
     set no store of their own go to the session's MLflow store, not to ``mlflow.db`` in the
     working directory (the checkout)."""
     global _SESSION_HOME
@@ -68,6 +69,8 @@ def pytest_configure(config: pytest.Config) -> None:
         # the HMAC key of the result stores, not the user's own
         "PCAIMIT_RESULT_KEY_FILE": str(_SESSION_HOME / "result-store.key"),
         "MLFLOW_TRACKING_URI": f"sqlite:///{_SESSION_HOME / 'mlflow.db'}",
+        # the migrated Prefect database template of the session, not the user's cache
+        "PCAIMIT_CACHE_DIR": str(_SESSION_HOME / "cache"),
     }.items():
         os.environ[key] = value
     os.environ.pop("PREFECT_API_URL", None)

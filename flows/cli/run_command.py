@@ -90,7 +90,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     robot = RobotSpec.parse(args.robot)
     iterations = args.retarget_iterations or robot.retarget_iterations
     retargeting = replace(RetargetConfig(), max_gap=args.max_gap, iterations=iterations)
-    arm = robot.build()  # a misspelt joint or frame fails here, before any server starts
+    arm = robot.build()  # a misspelt joint or frame fails here, before any flow starts
     marker_map = _marker_map(args.marker_map)
     lab_axes = None if args.lab_axes == "identity" else args.lab_axes
     if len(args.case) > 1 and args.demos is not None:
@@ -187,25 +187,10 @@ def summary(res: Any, wall: float, width: int | None = None) -> str:
 
 def quiet_mlflow() -> None:
     """MLflow configures its logger when imported; keep its INFO lines (store migration)
-    out of the progress display. Also start MLflow's map of the installed packages in a
-    background thread: logging the database model checks its requirements against it,
-    and building it (a scan of every installed distribution) took 3-12 s of the run's end
-    (measured, quiet and loaded machine); here it overlaps the server's start-up."""
-    import threading
-
+    out of the progress display."""
     import mlflow  # noqa: F401
 
     logging.getLogger("mlflow").setLevel(logging.WARNING)
-
-    def warm() -> None:
-        try:
-            from mlflow.utils import requirements_utils
-
-            requirements_utils._init_modules_to_packages_map()
-        except Exception:  # only a warm-up: the model logging builds it itself
-            pass
-
-    threading.Thread(target=warm, name="mlflow-packages-map", daemon=True).start()
 
 
 def _say(text: str) -> None:
@@ -216,9 +201,9 @@ def _say(text: str) -> None:
 def run_command(args: argparse.Namespace) -> int:
     """``pcaimit run``: every case in turn, on one Prefect server.
 
-    The inputs are checked first (without prefect); then the first progress line, and the
-    temporary Prefect server is launched so that it boots while prefect, mlflow and the
-    flow are imported (unless ``PREFECT_API_URL`` names a running server).
+    The temporary Prefect server is launched first (unless ``PREFECT_API_URL`` names a
+    running server), so that it boots while the inputs are checked (without prefect) and
+    prefect, mlflow and the flow are imported; the first progress line follows the check.
     """
     t0 = time.perf_counter()
     needed = {"prefect": "pipeline", "rich": "pipeline"}
@@ -229,12 +214,19 @@ def run_command(args: argparse.Namespace) -> int:
     if args.task_runner == "dask":
         needed["prefect_dask"] = "pipeline"
     _require(needed)
-    configs = pipeline_configs(args)
     from ..environment import TemporaryServer, outside_api_url
 
-    names = ", ".join(c.name for c in configs)
     outside = outside_api_url()
+    # the server boots (8-9 s, most of it imports) while the inputs are checked and prefect
+    # and mlflow imported; a bad input stops it before it has even bound its port
     early = None if outside else TemporaryServer.start()
+    try:
+        configs = pipeline_configs(args)
+    except BaseException:
+        if early is not None:
+            early.abandon()  # a refused command leaves nothing behind
+        raise
+    names = ", ".join(c.name for c in configs)
     where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
     _say(f"[{names}] inputs checked; {where}, loading prefect and mlflow ...")
     try:
