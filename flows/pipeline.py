@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -142,10 +143,15 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
     workspace = load_workspace(config.case)
     files = config.demo_files()
     tracker = None
+    starting: Future[Any] | None = None
     if config.track:
         from .tracking import RunTracker
 
-        tracker = RunTracker.start(
+        # the MLflow store opens (1.8 s; 4 s when it is created) while the demonstrations
+        # are retargeted; the run is taken before the first metric
+        pool = ThreadPoolExecutor(1, thread_name_prefix="mlflow-run-start")
+        starting = pool.submit(
+            RunTracker.start,
             config,
             arm,
             n_demos=len(files),
@@ -153,6 +159,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             tracking_uri=config.tracking_uri,
             files=files,
         )
+        pool.shutdown(wait=False)  # its one thread ends with the job
     t0 = time.perf_counter()
     try:
         # ---- ingestion and retargeting (Section 3.1), one task per file
@@ -189,6 +196,8 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         observer.advance("condition sets, primitives")
         t1 = time.perf_counter()
         seconds["ingestion"] = t1 - t0
+        if starting is not None:
+            tracker = starting.result()
         # ---- evolution (Chapter 3): the library's driver, offspring as cached tasks
         if tracker is not None:
             tracker.log_start(Population(setup.primitives, (None,) * cs.n_reachable, 0))
@@ -284,6 +293,8 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             model_uri=model,
         )
     except BaseException as exc:
+        if tracker is None and starting is not None and starting.exception() is None:
+            tracker = starting.result()  # failed before the run was taken: still close it
         if tracker is not None:
             tracker.fail(exc)
         raise

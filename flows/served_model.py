@@ -23,6 +23,7 @@ import io
 import logging
 import tempfile
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +126,41 @@ class DatabaseModel(PythonModel):
         return predict_motions(self.db, pd.DataFrame(model_input))
 
 
+#: The served model's pip requirements (MLflow adds its own pinned version).
+REQUIREMENTS = ("pcaimit[pipeline]",)
+
+#: Top-level module of each distribution the model requires (its own name).
+REQUIREMENT_MODULES = {"pcaimit": ["pcaimit"], "mlflow": ["mlflow"]}
+
+
+@contextlib.contextmanager
+def _requirement_modules(modules: dict[str, list[str]]) -> Iterator[None]:
+    """While a model is logged, MLflow's map of modules to distributions is ``modules``.
+
+    Logging a model checks its pip requirements against the installed versions, and to
+    find a requirement's module MLflow first maps every installed distribution to its
+    modules (``importlib_metadata.packages_distributions()``, a read of every RECORD
+    file: 1.8 s on a quiet machine, 6 s of the interpreter lock under load, measured
+    with py-spy in ``pcaimit run``). The model's requirements are pcaimit and MLflow,
+    whose modules have their names, so that map is all the check needs. The check then
+    gives the same result. An existing map is left alone, and the map is unset again
+    afterwards, so that anything else in the process builds the full one as before. If
+    MLflow no longer has that map, nothing is changed.
+    """
+    from mlflow.utils import requirements_utils as ru
+
+    names = ("_MODULES_TO_PACKAGES", "_PACKAGES_TO_MODULES")
+    if not all(hasattr(ru, n) for n in names) or ru._MODULES_TO_PACKAGES is not None:
+        yield
+        return
+    setattr(ru, names[0], {k: list(v) for k, v in modules.items()})
+    try:
+        yield
+    finally:
+        for name in names:
+            setattr(ru, name, None)
+
+
 def log_database_model(
     run_id: str,
     tracking_uri: str,
@@ -167,7 +203,11 @@ def log_database_model(
     pyfunc_log = logging.getLogger("mlflow.pyfunc")
     level = pyfunc_log.level
     try:
-        with mlflow.start_run(run_id=run_id), warnings.catch_warnings():
+        with (
+            mlflow.start_run(run_id=run_id),
+            warnings.catch_warnings(),
+            _requirement_modules(REQUIREMENT_MODULES),
+        ):
             # the integer columns (region, counts) never miss values
             warnings.filterwarnings("ignore", message="Hint: Inferred schema contains integer")
             outputs = infer_signature(example, predict_motions(db, example)).outputs
@@ -193,7 +233,7 @@ def log_database_model(
                     signature=signature,
                     input_example=example,
                     registered_model_name=f"pcaimit-{case}",
-                    pip_requirements=["pcaimit[pipeline]"],
+                    pip_requirements=list(REQUIREMENTS),
                 )
     finally:
         pyfunc_log.setLevel(level)

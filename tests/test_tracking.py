@@ -23,7 +23,12 @@ pytest.importorskip("mlflow")
 from mlflow.tracking import MlflowClient
 from mlflow.utils.git_utils import get_git_commit
 from pcaimit_flows.config import PipelineConfig
-from pcaimit_flows.served_model import log_database_model, predict_motions
+from pcaimit_flows.served_model import (
+    REQUIREMENT_MODULES,
+    _requirement_modules,
+    log_database_model,
+    predict_motions,
+)
 from pcaimit_flows.tracking import RunTracker
 from pcaimit_flows.tracking_context import demonstrations_dataset
 
@@ -210,3 +215,28 @@ def test_the_next_run_marks_runs_of_dead_processes_killed(store, tmp_path):
     own = client.get_run(new.run_id).data.tags
     assert own[PID_TAG] == str(os.getpid()) and own[HOST_TAG] == here and own[START_TAG]
     new.fail(RuntimeError("x"))
+
+
+def test_the_requirement_check_without_mlflows_full_module_map_finds_the_same():
+    """Inside ``_requirement_modules`` MLflow's requirement check sees the installed pcaimit
+    and mlflow, and still reports a version pcaimit is not; the full map is unset again
+    afterwards (and an existing one is never replaced)."""
+    import mlflow
+    from mlflow.utils import requirements_utils as ru
+
+    built = ru._MODULES_TO_PACKAGES, ru._PACKAGES_TO_MODULES  # by an earlier test, maybe
+    ru._MODULES_TO_PACKAGES = ru._PACKAGES_TO_MODULES = None
+    version = ru._get_installed_version("pcaimit")
+    with _requirement_modules(REQUIREMENT_MODULES):
+        assert ru._check_requirement_satisfied("pcaimit[pipeline]") is None
+        assert ru._check_requirement_satisfied(f"mlflow=={mlflow.__version__}") is None
+        miss = ru._check_requirement_satisfied("pcaimit==0.0.0.dev0")
+        assert miss is not None and miss.installed_version == version
+    assert ru._MODULES_TO_PACKAGES is None and ru._PACKAGES_TO_MODULES is None
+    full = {"numpy": ["numpy"]}
+    ru._MODULES_TO_PACKAGES = full
+    try:
+        with _requirement_modules(REQUIREMENT_MODULES):
+            assert ru._MODULES_TO_PACKAGES is full
+    finally:
+        ru._MODULES_TO_PACKAGES, ru._PACKAGES_TO_MODULES = built
