@@ -11,7 +11,7 @@ import pytest
 from pcaimit.errors import InvalidValueError, UnreachableTargetError
 from pcaimit.robot import Arm
 from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
-from pcaimit.robot.compiled_kernels import backend, kernels
+from pcaimit.robot.compiled_kernels import backend, kernels, kernels_for
 from pcaimit.robot.elbow_elevation import elbow_elevation
 from pcaimit.robot.inverse_kinematics import IKSolution
 
@@ -173,6 +173,28 @@ def test_backend_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setenv("PCAIMIT_KERNELS", "fortran")
     with pytest.raises(InvalidValueError, match="PCAIMIT_KERNELS"):
         backend()
+
+
+def test_kernels_for_chooses_in_its_block_and_thread_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``kernels_for`` switches this thread inside the block; a thread started inside it,
+    and the code after it, see the default; ``PCAIMIT_KERNELS`` still wins."""
+    import threading
+
+    monkeypatch.delenv("PCAIMIT_KERNELS", raising=False)
+    assert backend() == "numba"
+    seen: list[str] = []
+    with kernels_for("numpy"):
+        assert backend() == "numpy"
+        worker = threading.Thread(target=lambda: seen.append(backend()))
+        worker.start()
+        worker.join()
+        monkeypatch.setenv("PCAIMIT_KERNELS", "numba")
+        assert backend() == "numba"
+        monkeypatch.delenv("PCAIMIT_KERNELS")
+    assert seen == ["numba"] and backend() == "numba"
+    with pytest.raises(InvalidValueError, match="kernels_for"):
+        with kernels_for("fortran"):  # type: ignore[arg-type]
+            pass
 
 
 @pytest.mark.parametrize("name", ["hrp2", "panda"])

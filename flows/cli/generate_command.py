@@ -22,16 +22,10 @@ def generate_command(args: argparse.Namespace) -> int:
     ``PCAIMIT_KERNELS`` says otherwise, this command uses the numpy path (same results to
     1e-10, :mod:`pcaimit.robot.compiled_kernels`).
     """
-    import os
+    from pcaimit.robot.compiled_kernels import kernels_for
 
-    chosen = "PCAIMIT_KERNELS" in os.environ
-    if not chosen:  # for this command only: main() may be called from a longer process
-        os.environ["PCAIMIT_KERNELS"] = "numpy"
-    try:
+    with kernels_for("numpy"):  # for this command only: main() may run in a longer process
         return _generate(args)
-    finally:
-        if not chosen:
-            os.environ.pop("PCAIMIT_KERNELS", None)
 
 
 def _generate(args: argparse.Namespace) -> int:

@@ -69,6 +69,7 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
     from pcaimit.database import OnlineSettings
     from pcaimit.evolution import EvolutionConfig
     from pcaimit.retargeting import RetargetConfig
+    from pcaimit.robot.compiled_kernels import kernels_for
     from pcaimit.workspace import case_for_arm, load_workspace
 
     from ..config import PipelineConfig, RobotSpec
@@ -120,16 +121,19 @@ def pipeline_configs(args: argparse.Namespace) -> list[Any]:
             system_metrics=args.system_metrics,
             refresh_cache=args.refresh_cache,
         )
-        report = preflight(
-            cfg.demo_files(),
-            case=case,
-            arm=arm,
-            out_dir=cfg.outputs,
-            marker_map=marker_map,
-            max_gap=args.max_gap,
-            lab_axes=lab_axes,
-            config=evolution,
-        )
+        # the check's few IK solutions on the numpy path: loading the compiled kernels
+        # (numba, 0.7-1.1 s) would delay the first progress line; the flow loads them
+        with kernels_for("numpy"):
+            report = preflight(
+                cfg.demo_files(),
+                case=case,
+                arm=arm,
+                out_dir=cfg.outputs,
+                marker_map=marker_map,
+                max_gap=args.max_gap,
+                lab_axes=lab_axes,
+                config=evolution,
+            )
         if not report.ok:
             raise UsageError(*(flag_names(p.line()) for p in report.problems))
         axes = sorted({f.lab_axes for f in report.files if f.lab_axes})
