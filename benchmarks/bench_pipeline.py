@@ -4,8 +4,13 @@ For each case, ``--repeats`` times in turn (so that the three share the machine'
 
 - *library*: ``python -m pcaimit.case_study --case C --out runs`` (2 worker processes,
   the same demonstrations, evolution, database and figures, no Prefect, MLflow or Rerun);
-- *cold*: ``pcaimit run --case C`` in a fresh temporary folder (empty cache, new MLflow
-  store, its own temporary Prefect server);
+- *first*: ``pcaimit run --case C`` in a fresh temporary folder (empty task cache, new
+  MLflow store, its own temporary Prefect server) with an empty user cache
+  (``PCAIMIT_CACHE_DIR``): its server creates and migrates a new database, as on the
+  first run on a machine (or after an upgrade of Prefect);
+- *cold*: the same in another fresh folder, with the user cache the first run left (the
+  migrated Prefect database template, :mod:`pcaimit_flows.server_database`): every
+  later new folder on the machine;
 - *cached*: the same command again in that folder (every task from the cache).
 
 Every command runs as a child of this process, with its output read line by line: the
@@ -20,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -36,16 +42,20 @@ class Timed:
 
     wall: float
     first_line: float
+    cpu: float = float("nan")
 
 
-def timed(argv: list[str], cwd: Path) -> Timed:
-    """Run ``argv`` in ``cwd``; wall time and time to its first line of output.
+def timed(argv: list[str], cwd: Path, env_extra: dict[str, str] | None = None) -> Timed:
+    """Run ``argv`` in ``cwd``; wall time, time to its first line of output, and CPU time
+    (user + system) of its process tree.
 
     Raises:
         RuntimeError: a non-zero exit (with the end of its output).
     """
     env = {k: v for k, v in os.environ.items() if k not in ("PREFECT_API_URL",)}
     env["PYTHONUNBUFFERED"] = "1"
+    env.update(env_extra or {})
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(
         argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
@@ -59,11 +69,13 @@ def timed(argv: list[str], cwd: Path) -> Timed:
         tail = [*tail, line][-40:]
     code = proc.wait()
     wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if code != 0:
         raise RuntimeError(
             f"{' '.join(argv)} exited {code}:\n" + b"".join(tail).decode(errors="replace")
         )
-    return Timed(wall, wall if first is None else first)
+    return Timed(wall, wall if first is None else first, cpu)
 
 
 def load() -> str:
@@ -82,42 +94,52 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average before: {load()}  ({os.cpu_count()} cores)", flush=True)
     rows = []
     for case in args.cases:
-        runs: dict[str, list[Timed]] = {"library": [], "cold": [], "cached": []}
+        kinds = ("library", "first", "cold", "cached")
+        runs: dict[str, list[Timed]] = {n: [] for n in kinds}
         for k in range(args.repeats):
             lib = Path(tempfile.mkdtemp(prefix=f"bench-lib-{case}-"))
+            new = Path(tempfile.mkdtemp(prefix=f"bench-first-{case}-"))
             pipe = Path(tempfile.mkdtemp(prefix=f"bench-pipe-{case}-"))
+            cache = {"PCAIMIT_CACHE_DIR": tempfile.mkdtemp(prefix="bench-user-cache-")}
             try:
                 runs["library"].append(
                     timed([py, "-m", "pcaimit.case_study", "--case", case, "--out", "runs"], lib)
                 )
                 cmd = [py, "-m", "pcaimit_flows.cli", "run", "--case", case]
                 cmd += ["--task-runner", args.task_runner, *args.extra]
-                runs["cold"].append(timed(cmd, pipe))
-                runs["cached"].append(timed(cmd, pipe))
+                runs["first"].append(timed(cmd, new, cache))
+                runs["cold"].append(timed(cmd, pipe, cache))
+                runs["cached"].append(timed(cmd, pipe, cache))
             finally:
-                shutil.rmtree(lib, ignore_errors=True)
-                shutil.rmtree(pipe, ignore_errors=True)
+                for folder in (lib, new, pipe, Path(cache["PCAIMIT_CACHE_DIR"])):
+                    shutil.rmtree(folder, ignore_errors=True)
             print(
                 f"[{case}] repeat {k + 1}: "
-                + ", ".join(f"{n} {v[-1].wall:.1f} s" for n, v in runs.items())
+                + ", ".join(
+                    f"{n} {v[-1].wall:.1f} s (cpu {v[-1].cpu:.1f})" for n, v in runs.items()
+                )
                 + f"  (load {load()})",
                 flush=True,
             )
         med = {n: statistics.median(t.wall for t in v) for n, v in runs.items()}
+        cpu = {n: statistics.median(t.cpu for t in v) for n, v in runs.items()}
         first = {n: statistics.median(t.first_line for t in v) for n, v in runs.items()}
-        rows.append((case, med, first))
+        rows.append((case, med, cpu, first))
     print()
     print(f"medians of {args.repeats} runs; load average after: {load()}")
     head = (
-        "| case | library [s] | pipeline cold [s] | pipeline cached [s] | cold / library "
-        "| cached / cold | first line cold / cached [s] |"
+        "| case | library [s] | pipeline first on the machine / cold / cached [s] "
+        "| cold / library | cached / cold | CPU library / cold / cached [s] "
+        "| first line cold / cached [s] |"
     )
     print(head)
     print("|---|---|---|---|---|---|---|")
-    for case, med, first in rows:
+    for case, med, cpu, first in rows:
         print(
-            f"| {case} | {med['library']:.1f} | {med['cold']:.1f} | {med['cached']:.1f} "
+            f"| {case} | {med['library']:.1f} "
+            f"| {med['first']:.1f} / {med['cold']:.1f} / {med['cached']:.1f} "
             f"| {med['cold'] / med['library']:.2f} | {med['cached'] / med['cold']:.2f} "
+            f"| {cpu['library']:.1f} / {cpu['cold']:.1f} / {cpu['cached']:.1f} "
             f"| {first['cold']:.1f} / {first['cached']:.1f} |"
         )
     return 0
