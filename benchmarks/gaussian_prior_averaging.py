@@ -10,7 +10,7 @@ does), whether
 
 - *model averaging* (the posterior means of several priors averaged with weights from
   their inner scores, ``pm-avg``, or stacked: simplex weights minimising the inner
-  squared error) beats today's *kernel averaging* (``cov-avg``: one prior whose kernel is
+  squared error) beats the *kernel averaging* of ``fit`` (``cov-avg``: one prior whose kernel is
   the score-weighted sum, ``tau = 0.05``, what ``fit`` does);
 - a blend with the mean + Eq. 2.12 ramp (the method the gaussian loses to most often) helps;
 - a *conformal* term helps: ``+ w_c v_bar sum_g vec(phi G_g^T) vec(phi G_g^T)^T`` with
@@ -26,13 +26,13 @@ Candidates: the sample covariance plus ``rho (k_ell + 0.03 k_0.01)`` on the grid
 plus the ramp kernel {1, 30}. ``HINDSIGHT`` picks per shape the candidate of best *outer*
 RMSE: it peeks at the held-out demonstration, an upper bound, not a method. Wins count
 against the other methods' per-shape RMSE of a comparison run (the gaussian column
-dropped).
+dropped, so a run before or after the conformal term gives the same table).
 
 Measured (2 cores shared; cache 3.5 min, analysis 2 min), mean LOO RMSE [mm] / wins of 30:
 
 | design | positions | wins | velocities | wins |
 |---|---|---|---|---|
-| cov-avg base (``fit`` today) | 2.795 | 14 | 2.759 | 16 |
+| cov-avg base (``fit`` before the conformal term) | 2.795 | 14 | 2.759 | 16 |
 | pm-avg base, tau 0.05 | 2.797 | 14 | 2.761 | 16 |
 | pm-avg base, tau 0.2 | 2.806 | 14 | 2.773 | 15 |
 | pm-avg base, uniform | 2.837 | 14 | 2.804 | 15 |
@@ -43,7 +43,7 @@ Measured (2 cores shared; cache 3.5 min, analysis 2 min), mean LOO RMSE [mm] / w
 | cov-avg +map | 2.795 | 15 | 2.771 | 18 |
 | sim alone (no prior) | 3.946 | 13 | 3.946 | 12 |
 | cov-avg +conf, w_c in {0..100} | 2.778 | 17 | 2.759 | 18 |
-| cov-avg +conf, w_c in {0, 0.3, 1, 3} | 2.757 | 15 | 2.732 | 18 |
+| cov-avg +conf, w_c in {0, 0.3, 1, 3} (``fit`` now) | 2.757 | 15 | 2.732 | 18 |
 | cov-avg +map +conf | 2.780 | 16 | 2.766 | 18 |
 | pm-avg +conf, tau 0.05 | 2.765 | 15 | 2.742 | 17 |
 | HINDSIGHT +conf (not a method) | 2.650 | 27 | 2.588 | 24 |
@@ -57,6 +57,9 @@ The conformal term is the one gain: with ``tau = 0.05`` unchanged it raises the 
 positions, but the wins move by +-2 with ``tau`` in 0.03-0.07 and the grid of ``w_c``
 (ties within 0.3 % decide 3-4 shapes), so no setting reaches 18 in positions robustly;
 picking one because it reaches 18 would be choosing on the held-out demonstrations.
+``fit`` now uses the grid ``w_c in {0, 0.3, 1, 3}``
+(:data:`pcaimit.reconstruction.prior_selection.DEFAULT_CONFORMAL`): it lowers the mean in
+both protocols (the wider grid does not with velocities) and raises the wins in both.
 
     python -m pcaimit.comparison --out runs/comparison
     PYTHONPATH=. python benchmarks/gaussian_prior_averaging.py /tmp/averaging_cache \
@@ -343,7 +346,7 @@ class Analysis:
 
     def designs(self) -> dict[str, NDArray]:
         out = {
-            "cov-avg base (fit today)": self.per_shape(self.cov_avg("base")),
+            "cov-avg base (fit before)": self.per_shape(self.cov_avg("base")),
             "pm-avg base, tau 0.05": self.per_shape(self.pm_avg("base", 0.05)),
             "pm-avg base, tau 0.2": self.per_shape(self.pm_avg("base", 0.2)),
             "pm-avg base, uniform": self.per_shape(self.pm_avg("base", np.inf)),

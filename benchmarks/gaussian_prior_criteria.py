@@ -15,6 +15,7 @@ velocities (``velocities``), RMSE to it. Variants of ``MotionBasis.fit(prior="ga
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -41,9 +42,7 @@ def loo_rmse(name: str, protocol: str, variant: str) -> float:
         basis = MotionBasis.fit(train, shape.dt, prior="gaussian", **kwargs)  # type: ignore[arg-type]
         if variant.endswith("no short-range term"):
             h = basis.gaussian.hyper  # type: ignore[union-attr]
-            bare = PriorHyperparameters(
-                h.lengths, h.weights, short_ratio=0.0, criterion=h.criterion
-            )
+            bare = dataclasses.replace(h, short_ratio=0.0)
             basis = MotionBasis.fit(train, shape.dt, prior="gaussian", hyper=bare)
         sv = gv = None
         if protocol == "velocities":

@@ -287,6 +287,12 @@ def test_gaussian_database_round_trip(arm, tmp_path):
     np.testing.assert_allclose(a.p[-1, :3], target, atol=1e-9)
     record = json.loads(path.with_suffix(".json").read_text())["clusters"][0]["gaussian"]
     assert record["criterion"] in ("loo-weighted", "fixed") and record["v_bar"] > 0
+    hypers = [
+        (c.basis.gaussian.hyper, d.basis.gaussian.hyper)
+        for c, d in zip(db.clusters, loaded.clusters, strict=True)
+    ]
+    assert all(h == k for h, k in hypers)  # the conformal weight too
+    assert record["conformal_weight"] == db.clusters[0].basis.gaussian.hyper.conformal_weight
 
 
 def test_online_q_E_rule_is_the_evolutions(rng, arm):

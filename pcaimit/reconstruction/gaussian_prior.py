@@ -8,7 +8,7 @@ instead. With the demonstrations flattened to ``y_i = vec(Y_i)`` (C order of
 .. math::
 
     y \sim \mathcal{N}(\mu, \Sigma), \qquad \mu = \bar y, \qquad
-    \Sigma = U U^T + \bar v \, K \otimes I_{n_{dims}},
+    \Sigma = U U^T + \bar v \, K \otimes I_{n_{dims}} + w_c \, \Phi \Phi^T,
 
     K(s, s') = \sum_a c_a\, k_{\ell_a}(s, s') + \beta \Big(\sum_a c_a\Big) k_{\ell_s}(s, s'),
     \qquad k_\ell(s, s') = \exp\big(-(s - s')^2 / (2 \ell^2)\big),
@@ -26,9 +26,23 @@ instead. With the demonstrations flattened to ``y_i = vec(Y_i)`` (C order of
 - ``beta k_{ell_s}`` with ``ell_s = 0.01``, ``beta = 0.03``: a short-range term. It lets
   an exact *velocity* condition at an end bend the motion there only, instead of
   through a whole-motion wiggle of the smooth terms (measured on the 30 LASA shapes
-  with the held-out demonstrations' end velocities: 3.79 mm mean leave-one-out RMSE
-  without it, 2.76 mm with it; 2.795 mm either way with positions only;
+  with the held-out demonstrations' end velocities: 3.77 mm mean leave-one-out RMSE
+  without it, 2.73 mm with it; 2.757 mm either way with positions only;
   ``benchmarks/gaussian_prior_criteria.py``).
+- ``w_c Phi Phi^T``: the *conformal* term, a random scaling and rotation of the mean
+  about its goal. With ``phi = mu - mu(T)`` (shape ``(n_steps, n_dims)``) and the
+  generators ``G_0 = I`` and, for each coordinate plane ``(a, b)``, the rotation
+  ``G_ab`` (``-1`` at ``(a, b)``, ``+1`` at ``(b, a)``), the columns of ``Phi`` are
+  ``vec(phi G_g^T)``, scaled so that ``trace(Phi Phi^T) = n_steps n_dims v_bar``
+  (``conformal_factor``); ``w_c`` (unitless) is ``PriorHyperparameters.conformal_weight``.
+  Conditioned on a moved start it carries the demonstrated shape onto it as a scaled and
+  rotated copy (what the mean + Eq. 2.12 ramp and the sample covariance cannot do with 6
+  demonstrations). The rotations mix dimensions, so they assume dimensions of one unit
+  (positions); leave-one-out gives the term a small weight where it does not help.
+  Measured on the 30 LASA shapes (``benchmarks/gaussian_prior_averaging.py``, ``w_c`` a
+  third axis of the leave-one-out grid): 2.795 -> 2.757 mm mean leave-one-out RMSE,
+  best of all methods on 14 -> 15 shapes (positions); 2.759 -> 2.732 mm, 16 -> 18 shapes
+  (with end velocities).
 - ``v_bar = trace(U U^T) / (n_steps n_dims)`` in [unit^2]: the mean variance of the
   demonstrations, so the residual has the units of the data.
 
@@ -52,6 +66,8 @@ __all__ = [
     "SHORT_RATIO",
     "GaussianPrior",
     "PriorHyperparameters",
+    "conformal_factor",
+    "conformal_generators",
     "se_kernel",
 ]
 
@@ -83,6 +99,8 @@ class PriorHyperparameters:
         weights: ``c_a``, one per length, each > 0 (unitless, relative to ``v_bar``).
         short_length: ``ell_s`` of the short-range term.
         short_ratio: ``beta``; 0 switches the short-range term off.
+        conformal_weight: ``w_c`` of the conformal term, >= 0 (unitless, relative to
+            ``v_bar``); 0 switches it off.
         criterion: how they were chosen: ``"loo-weighted"``, ``"loo-best"``
             (:mod:`~pcaimit.reconstruction.prior_selection`), ``"fixed"`` (defaults,
             fewer than 3 demonstrations) or ``"user"``.
@@ -93,6 +111,7 @@ class PriorHyperparameters:
     short_length: float = SHORT_LENGTH
     short_ratio: float = SHORT_RATIO
     criterion: str = "user"
+    conformal_weight: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lengths", _positive("lengths", tuple(self.lengths)))
@@ -105,6 +124,10 @@ class PriorHyperparameters:
         if not np.isfinite(self.short_ratio) or self.short_ratio < 0:
             raise InvalidValueError(
                 f"short_ratio: expected a number >= 0, got {self.short_ratio!r}"
+            )
+        if not np.isfinite(self.conformal_weight) or self.conformal_weight < 0:
+            raise InvalidValueError(
+                f"conformal_weight: expected a number >= 0, got {self.conformal_weight!r}"
             )
 
     @classmethod
@@ -122,6 +145,7 @@ class PriorHyperparameters:
             "short_length": self.short_length,
             "short_ratio": self.short_ratio,
             "criterion": self.criterion,
+            "conformal_weight": self.conformal_weight,
         }
 
     def kernel(self, n_steps: int) -> NDArray[np.float64]:
@@ -148,13 +172,48 @@ def se_kernel(n_steps: int, length: float) -> NDArray[np.float64]:
     return np.exp(-0.5 * ((s[:, None] - s[None, :]) / length) ** 2)
 
 
+def conformal_generators(n_dims: int) -> NDArray[np.float64]:
+    """``G_g`` of the module docstring: the identity, then one rotation per plane ``(a, b)``.
+
+    Returns:
+        shape ``(1 + n_dims (n_dims - 1) / 2, n_dims, n_dims)``, unitless.
+    """
+    out = [np.eye(n_dims)]
+    for a in range(n_dims):
+        for b in range(a + 1, n_dims):
+            g = np.zeros((n_dims, n_dims))
+            g[a, b], g[b, a] = -1.0, 1.0
+            out.append(g)
+    return np.stack(out)
+
+
+def conformal_factor(mean: NDArray[np.float64], v_bar: float) -> NDArray[np.float64]:
+    """``Phi`` of the module docstring for ``w_c = 1``.
+
+    Args:
+        mean: ``mu``, shape ``(n_steps, n_dims)`` in [unit].
+        v_bar: mean variance of the demonstrations in [unit^2].
+
+    Returns:
+        shape ``(n_steps * n_dims, n_generators)`` in [unit], with
+        ``trace(Phi Phi^T) = n_steps n_dims v_bar`` (zero if ``mu`` is constant).
+    """
+    phi = mean - mean[-1]
+    Phi = np.stack([(phi @ g.T).reshape(-1) for g in conformal_generators(mean.shape[1])], 1)
+    norm = float(np.sum(Phi**2))
+    if norm <= 0.0:
+        return np.zeros_like(Phi)
+    return np.asarray(Phi * np.sqrt(mean.size * v_bar / norm), dtype=np.float64)
+
+
 @dataclass(frozen=True)
 class GaussianPrior:
     """``N(mu, U U^T + v_bar K ⊗ I)`` over flattened trajectories (module docstring).
 
     Attributes:
         mean: ``mu`` as a trajectory, shape ``(n_steps, n_dims)``.
-        factor: ``U``, shape ``(n_steps * n_dims, n_factors)`` in [unit].
+        factor: ``[U, sqrt(w_c) Phi]`` (the conformal columns only if ``w_c > 0``), shape
+            ``(n_steps * n_dims, n_factors)`` in [unit].
         hyper: the residual kernel's :class:`PriorHyperparameters`.
         v_bar: mean variance of the demonstrations in [unit^2].
     """
@@ -168,12 +227,18 @@ class GaussianPrior:
     def from_demonstrations(
         cls, Y: NDArray[np.float64], hyper: PriorHyperparameters
     ) -> GaussianPrior:
-        """The prior of the module docstring from ``Y`` ``(n_demos, n_steps, n_dims)``."""
+        """The prior of the module docstring from ``Y`` ``(n_demos, n_steps, n_dims)``.
+
+        ``v_bar`` is that of the sample covariance ``U U^T`` alone.
+        """
         n_demos, n_steps, n_dims = Y.shape
         mean = Y.mean(axis=0)
         X = (Y - mean).reshape(n_demos, n_steps * n_dims)
         factor = np.ascontiguousarray(X.T / np.sqrt(max(n_demos - 1, 1)))
         v_bar = float(np.sum(factor**2) / (n_steps * n_dims))
+        if hyper.conformal_weight > 0:
+            Phi = conformal_factor(mean, v_bar) * np.sqrt(hyper.conformal_weight)
+            factor = np.ascontiguousarray(np.hstack([factor, Phi]))
         return cls.from_arrays(mean, factor, hyper, v_bar=v_bar)
 
     @classmethod
