@@ -13,22 +13,24 @@ does), whether
   squared error) beats the *kernel averaging* of ``fit`` (``cov-avg``: one prior whose kernel is
   the score-weighted sum, ``tau = 0.05``, what ``fit`` does);
 - a blend with the mean + Eq. 2.12 ramp (the method the gaussian loses to most often) helps;
-- a *conformal* term helps: ``+ w_c v_bar sum_g vec(phi G_g^T) vec(phi G_g^T)^T`` with
-  ``phi = mean - mean(T)`` and the generators ``G_g``: the identity and the rotation of
-  each coordinate plane. It is a random similarity (scale and rotation) of the mean
-  about the goal; conditioned on a start alone it carries the mean onto the new start as
-  a rotated and scaled copy (``sim``: that map alone, applied to the chord start-goal).
-  ``w_c`` is a third axis of the grid, normalised like the other terms to ``v_bar``.
+- a *conformal* term helps: ``+ w_s Phi_s Phi_s^T + w_r Phi_r Phi_r^T`` (the blocks of
+  :func:`pcaimit.reconstruction.gaussian_prior.conformal_factors`): a random scaling
+  ``Phi_s = vec(phi)`` and rotation ``Phi_r = [vec(phi G_ab^T)]`` of the mean about the
+  goal, ``phi = mean - mean(T)``, each block normalised to ``v_bar``. Conditioned on a start
+  alone it carries the mean onto the new start as a rotated and scaled copy (``sim``: that
+  map alone, applied to the chord start-goal). ``tied``: one weight ``w_c`` for both
+  (``w_s = w_r = w_c / 2``); otherwise ``w_s``, ``w_r`` are two axes of the grid.
 
 Candidates: the sample covariance plus ``rho (k_ell + 0.03 k_0.01)`` on the grid of
-``fit`` (6 lengths x 5 ratios), times ``map`` weights (the rank-1 linear map of
-``gaussian_prior_families.py``) {0, 1, 3} x conformal weights {0, 0.3, 1, 3, 10, 100},
-plus the ramp kernel {1, 30}. ``HINDSIGHT`` picks per shape the candidate of best *outer*
-RMSE: it peeks at the held-out demonstration, an upper bound, not a method. Wins count
-against the other methods' per-shape RMSE of a comparison run (the gaussian column
-dropped, so a run before or after the conformal term gives the same table).
+``fit`` (6 lengths x 5 ratios), times: the ``map`` weights (the rank-1 linear map of
+``gaussian_prior_families.py``) {1, 3}; tied ``w_c`` {0.3, 1, 3, 10, 100}, alone and with
+each ``map``; ``(w_s, w_r)`` in {0, 0.3, 1, 3}^2; the ramp kernel {1, 30}: 1050
+candidates. ``HINDSIGHT`` picks per shape the candidate of best *outer* RMSE: it peeks at
+the held-out demonstration, an upper bound, not a method. Wins count against the other
+methods' per-shape RMSE of a comparison run (the gaussian column dropped, so a run before
+or after the conformal term gives the same table).
 
-Measured (2 cores shared; cache 3.5 min, analysis 2 min), mean LOO RMSE [mm] / wins of 30:
+Measured (2 cores shared; cache 6.5 min, analysis 2 min), mean LOO RMSE [mm] / wins of 30:
 
 | design | positions | wins | velocities | wins |
 |---|---|---|---|---|
@@ -42,24 +44,29 @@ Measured (2 cores shared; cache 3.5 min, analysis 2 min), mean LOO RMSE [mm] / w
 | 0.5 base + 0.5 map (pm) | 2.785 | 14 | 2.752 | 16 |
 | cov-avg +map | 2.795 | 15 | 2.771 | 18 |
 | sim alone (no prior) | 3.946 | 13 | 3.946 | 12 |
-| cov-avg +conf, w_c in {0..100} | 2.778 | 17 | 2.759 | 18 |
-| cov-avg +conf, w_c in {0, 0.3, 1, 3} (``fit`` now) | 2.757 | 15 | 2.732 | 18 |
-| cov-avg +map +conf | 2.780 | 16 | 2.766 | 18 |
-| pm-avg +conf, tau 0.05 | 2.765 | 15 | 2.742 | 17 |
-| HINDSIGHT +conf (not a method) | 2.650 | 27 | 2.588 | 24 |
+| cov-avg +conf tied, w_c in {0..100} | 2.778 | 17 | 2.759 | 18 |
+| cov-avg +conf tied, w_c in {0, 0.3, 1, 3} | 2.757 | 15 | 2.732 | 18 |
+| cov-avg +map +conf tied | 2.780 | 16 | 2.766 | 18 |
+| pm-avg +conf tied, tau 0.05 | 2.765 | 15 | 2.742 | 17 |
+| HINDSIGHT +conf tied (not a method) | 2.650 | 27 | 2.588 | 24 |
+| cov-avg +scale only (w_r = 0) | 2.754 | 18 | 2.730 | 16 |
+| cov-avg +rot only (w_s = 0) | 2.806 | 12 | 2.773 | 16 |
+| **cov-avg +scale +rot (``fit`` now)** | **2.749** | **18** | **2.732** | **19** |
+| the same, tau 0.04 / 0.07 | 2.750 / 2.753 | 18 / 18 | 2.732 / 2.736 | 18 / 19 |
+| HINDSIGHT +scale +rot (not a method) | 2.612 | 27 | 2.557 | 24 |
 
-Findings. Averaging posterior means instead of kernels changes the mean by < 0.01 mm and
+Findings. Averaging posterior means instead of kernels changes the mean by < 0.05 mm and
 the wins by <= 1: the candidates' errors are nearly collinear (they share the mean and the
 sample-covariance term), so averaging removes little variance. Blending with the ramp
 hurts (the shapes that the ramp wins are not the ones the inner scores favour it on).
-The conformal term is the one gain: with ``tau = 0.05`` unchanged it raises the wins to
-15-17 (positions) and 18 (velocities) and lowers the mean; ``tau = 0.03`` gives 18 in
-positions, but the wins move by +-2 with ``tau`` in 0.03-0.07 and the grid of ``w_c``
-(ties within 0.3 % decide 3-4 shapes), so no setting reaches 18 in positions robustly;
-picking one because it reaches 18 would be choosing on the held-out demonstrations.
-``fit`` now uses the grid ``w_c in {0, 0.3, 1, 3}``
-(:data:`pcaimit.reconstruction.prior_selection.DEFAULT_CONFORMAL`): it lowers the mean in
-both protocols (the wider grid does not with velocities) and raises the wins in both.
+The conformal term is the gain. With one weight for scaling and rotation the wins move by
++-2 with ``tau`` and the grid (15-18 in positions). The scaling is the part that helps
+(alone: 18 / 16), the rotation alone hurts (12 / 16); with separate weights leave-one-out
+can use the scaling without the rotation, and the wins hold at 18 in positions and 18-19
+with velocities for ``tau`` in 0.04-0.07 (0.03: 17 / 18; 0.1: 16 / 18). ``tau`` (0.05)
+and the grids of ``fit`` were not changed to reach 18. Caveat: about ten families were
+tried on these 30 shapes before this one, so the choice of the family itself is not
+free of selection.
 
     python -m pcaimit.comparison --out runs/comparison
     PYTHONPATH=. python benchmarks/gaussian_prior_averaging.py /tmp/averaging_cache \
@@ -78,43 +85,54 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from pcaimit.comparison.lasa import lasa_names, load_lasa
-from pcaimit.reconstruction.gaussian_prior import se_kernel
+from pcaimit.reconstruction.gaussian_prior import conformal_factors, se_kernel
 from pcaimit.reconstruction.prior_selection import DEFAULT_LENGTHS, DEFAULT_RATIOS, TEMPERATURE
 from pcaimit.reconstruction.trajectory_distribution import ConstraintPattern, constraint_matrix
 
 N_STEPS = 201
-PARTS = ("joint", "short", "ramp", "map", "conf", *(f"se{ell}" for ell in DEFAULT_LENGTHS))
-MAP_WEIGHTS = (0.0, 1.0, 3.0)
-CONF_WEIGHTS = (0.0, 0.3, 1.0, 3.0, 10.0, 100.0)
+PARTS = (
+    "joint",
+    "short",
+    "ramp",
+    "map",
+    "scale",
+    "rot",
+    *(f"se{ell}" for ell in DEFAULT_LENGTHS),
+)
+MAP_WEIGHTS = (1.0, 3.0)
+#: One weight ``w_c`` for the scaling and the rotation together (each gets ``w_c / 2``:
+#: in 2-D both blocks have the same trace, so this is ``w_c`` on the joint block).
+TIED_WEIGHTS = (0.3, 1.0, 3.0, 10.0, 100.0)
+#: Separate weights ``w_s``, ``w_r``: the grid of ``fit``.
+SPLIT_WEIGHTS = (0.0, 0.3, 1.0, 3.0)
 PROTOCOLS = ("positions", "velocities")
 
 
 def candidate_weights() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Weights over :data:`PARTS` (one row per candidate) and tags ``(ramp, map, conf)``."""
+    """Weights over :data:`PARTS` (one row per candidate), tags ``(ramp, map, w_s, w_r)``."""
+    tied = [(w / 2, w / 2) for w in TIED_WEIGHTS]
+    split = [(a, b) for a in SPLIT_WEIGHTS for b in SPLIT_WEIGHTS if a or b]
+    combos = [(0.0, 0.0, 0.0, 0.0)]
+    combos += [(0.0, mp, 0.0, 0.0) for mp in MAP_WEIGHTS]
+    combos += [(0.0, mp, a, b) for mp in (0.0, *MAP_WEIGHTS) for a, b in tied]
+    combos += [(0.0, 0.0, a, b) for a, b in split]
+    combos += [(1.0, 0.0, 0.0, 0.0), (30.0, 0.0, 0.0, 0.0)]
     rows, tags = [], []
-    combos = [(0.0, mp, cf) for mp in MAP_WEIGHTS for cf in CONF_WEIGHTS]
-    combos += [(1.0, 0.0, 0.0), (30.0, 0.0, 0.0)]
-    for (ramp, mp, cf), ell, rho in itertools.product(combos, DEFAULT_LENGTHS, DEFAULT_RATIOS):
+    for (ramp, mp, ws, wr), ell, rho in itertools.product(combos, DEFAULT_LENGTHS, DEFAULT_RATIOS):
         w = dict.fromkeys(PARTS, 0.0)
-        w["joint"] = 1.0
-        w[f"se{ell}"], w["short"], w["ramp"], w["map"], w["conf"] = rho, 0.03 * rho, ramp, mp, cf
+        w["joint"], w[f"se{ell}"], w["short"] = 1.0, rho, 0.03 * rho
+        w["ramp"], w["map"], w["scale"], w["rot"] = ramp, mp, ws, wr
         rows.append([w[p] for p in PARTS])
-        tags.append((ramp, mp, cf))
+        tags.append((ramp, mp, ws, wr))
     return np.array(rows), np.array(tags)
 
 
-def generators(n_dims: int) -> list[NDArray[np.float64]]:
-    """Uniform scaling and the rotations of each coordinate plane, each ``(n_dims, n_dims)``."""
-    out = [np.eye(n_dims)]
-    for a, b in itertools.combinations(range(n_dims), 2):
-        g = np.zeros((n_dims, n_dims))
-        g[a, b], g[b, a] = -1.0, 1.0
-        out.append(g)
-    return out
-
-
 def parts(train: NDArray[np.float64], CT: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``."""
+    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``.
+
+    The scaling and rotation blocks are those of ``fit``
+    (:func:`pcaimit.reconstruction.gaussian_prior.conformal_factors`).
+    """
     n, n_steps, n_dims = train.shape
     mean = train.mean(axis=0)
     X = (train - mean).reshape(n, -1)
@@ -125,15 +143,14 @@ def parts(train: NDArray[np.float64], CT: NDArray[np.float64]) -> tuple[NDArray,
     phi = mean - mean[-1]
     mp = np.kron(phi @ phi.T, eye)
     mp *= v_bar / (np.trace(mp) / S.shape[0])
-    Phi = np.stack([(phi @ g.T).reshape(-1) for g in generators(n_dims)], axis=1)
-    conf = Phi @ Phi.T
-    conf *= v_bar / (np.trace(conf) / S.shape[0])
+    Phi_s, Phi_r = conformal_factors(mean, float(v_bar))
     covs = [
         S,
         v_bar * np.kron(se_kernel(n_steps, 0.01), eye),
         v_bar * np.kron(np.outer(1 - s, 1 - s) + np.outer(s, s), eye),
         mp,
-        conf,
+        Phi_s @ Phi_s.T,
+        Phi_r @ Phi_r.T,
         *(v_bar * np.kron(se_kernel(n_steps, ell), eye) for ell in DEFAULT_LENGTHS),
     ]
     return mean.reshape(-1), np.stack([c @ CT for c in covs])
@@ -177,7 +194,7 @@ def shape_arrays(name: str, protocol: str, W: NDArray[np.float64]) -> dict[str, 
     )
     n_c = len(W) + 2
     inner = np.zeros((n_demos, n_c))
-    gram = np.zeros((n_demos, n_c, n_c))
+    gram = np.zeros((n_demos, n_c, n_c), dtype=np.float32)
     outer = np.zeros((n_demos, n_c, N_STEPS * n_dims), dtype=np.float32)
     for i in range(n_demos):
         train = np.delete(Y, i, axis=0)
@@ -270,12 +287,21 @@ class Analysis:
             return np.concatenate([x, [False, False]])
 
         no_ramp = t[:, 0] == 0
+        no_map = t[:, 1] == 0
+        tied_w = [0.0, *(w / 2 for w in TIED_WEIGHTS)]
+        tied = (t[:, 2] == t[:, 3]) & np.isin(t[:, 2], tied_w)
+        tied3 = tied & (t[:, 2] <= 1.5)
+        split = no_map & np.isin(t[:, 2], SPLIT_WEIGHTS) & np.isin(t[:, 3], SPLIT_WEIGHTS)
+        none = (t[:, 2] == 0) & (t[:, 3] == 0)
         self.fam = {
-            "base": mask(no_ramp & (t[:, 1] == 0) & (t[:, 2] == 0)),
-            "+map": mask(no_ramp & (t[:, 2] == 0)),
-            "+conf": mask(no_ramp & (t[:, 1] == 0)),
-            "+conf<=3": mask(no_ramp & (t[:, 1] == 0) & (t[:, 2] <= 3)),
-            "+map+conf": mask(no_ramp),
+            "base": mask(no_ramp & no_map & none),
+            "+map": mask(no_ramp & none),
+            "+conf": mask(no_ramp & no_map & tied),
+            "+conf<=3": mask(no_ramp & no_map & tied3),
+            "+map+conf": mask(no_ramp & tied),
+            "+scale": mask(no_ramp & split & (t[:, 3] == 0)),
+            "+rot": mask(no_ramp & split & (t[:, 2] == 0)),
+            "+scale+rot": mask(no_ramp & split),
         }
 
     def outer_parts(self, name: str) -> list:
@@ -361,11 +387,17 @@ class Analysis:
             "0.5 base + 0.5 map (pm)": self.per_shape(self.fixed(["base", "+map"], [0.5, 0.5])),
             "cov-avg +map": self.per_shape(self.cov_avg("+map")),
             "sim alone (no prior)": self.per_shape(lambda n, i, d: d["outer"][i][self.sim]),
-            "cov-avg +conf, w_c 0..100": self.per_shape(self.cov_avg("+conf")),
-            "cov-avg +conf, w_c 0..3": self.per_shape(self.cov_avg("+conf<=3")),
-            "cov-avg +map +conf": self.per_shape(self.cov_avg("+map+conf")),
-            "pm-avg +conf, tau 0.05": self.per_shape(self.pm_avg("+conf", 0.05)),
-            "HINDSIGHT +conf (not a method)": self.hindsight("+conf"),
+            "cov-avg +conf tied, w_c 0..100": self.per_shape(self.cov_avg("+conf")),
+            "cov-avg +conf tied, w_c 0..3": self.per_shape(self.cov_avg("+conf<=3")),
+            "cov-avg +map +conf tied": self.per_shape(self.cov_avg("+map+conf")),
+            "pm-avg +conf tied, tau 0.05": self.per_shape(self.pm_avg("+conf", 0.05)),
+            "HINDSIGHT +conf tied": self.hindsight("+conf"),
+            "cov-avg +scale only (w_r = 0)": self.per_shape(self.cov_avg("+scale")),
+            "cov-avg +rot only (w_s = 0)": self.per_shape(self.cov_avg("+rot")),
+            "cov-avg +scale +rot (fit now)": self.per_shape(self.cov_avg("+scale+rot")),
+            "  the same, tau 0.04": self.per_shape(self.cov_avg("+scale+rot", 0.04)),
+            "  the same, tau 0.07": self.per_shape(self.cov_avg("+scale+rot", 0.07)),
+            "HINDSIGHT +scale +rot": self.hindsight("+scale+rot"),
         }
         return out
 

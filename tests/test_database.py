@@ -291,8 +291,12 @@ def test_gaussian_database_round_trip(arm, tmp_path):
         (c.basis.gaussian.hyper, d.basis.gaussian.hyper)
         for c, d in zip(db.clusters, loaded.clusters, strict=True)
     ]
-    assert all(h == k for h, k in hypers)  # the conformal weight too
-    assert record["conformal_weight"] == db.clusters[0].basis.gaussian.hyper.conformal_weight
+    assert all(h == k for h, k in hypers)  # the conformal weights too
+    hyper = db.clusters[0].basis.gaussian.hyper
+    assert (record["scale_weight"], record["rotation_weight"]) == (
+        hyper.scale_weight,
+        hyper.rotation_weight,
+    )
 
 
 def test_online_q_E_rule_is_the_evolutions(rng, arm):

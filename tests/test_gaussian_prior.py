@@ -157,7 +157,7 @@ def test_hyperparameters_are_chosen_recorded_and_overridable(demos):
     assert basis.prior == "gaussian"
     assert basis.gaussian.hyper.criterion == "loo-weighted"
     assert basis.prior_selection is not None
-    assert basis.prior_selection.scores.shape == (6, 5, 4)
+    assert basis.prior_selection.scores.shape == (6, 5, 4, 4)
     best = MotionBasis.fit(demos, DT, prior="gaussian", criterion="loo-best")
     assert len(best.gaussian.hyper.lengths) == 1
     mine = PriorHyperparameters.single(0.25, 0.4)
@@ -183,7 +183,7 @@ def test_conformal_term_is_the_similarity_of_the_mean_about_the_goal(rng):
     about the goal: ``z(s) = g + (1 + delta / a) (m(s) - g)`` in complex numbers."""
     Y = reaching_demos(rng, n_demos=5, n_steps=81, n_dims=2)
     Y[:, -1] = Y[0, -1]  # one goal, as in LASA
-    mine = PriorHyperparameters(weights=(1e-3,), conformal_weight=1e6)
+    mine = PriorHyperparameters(weights=(1e-3,), scale_weight=1e6, rotation_weight=1e6)
     basis = MotionBasis.fit(Y, DT, prior="gaussian", hyper=mine)
     m = basis.gaussian.mean
     start = m[0] + np.array([0.02, -0.015])
@@ -192,39 +192,47 @@ def test_conformal_term_is_the_similarity_of_the_mean_about_the_goal(rng):
     z = g + (complex(*start) - g) / (mz[0] - g) * (mz - g)
     expected = np.column_stack([z.real, z.imag])
     np.testing.assert_allclose(y, expected, atol=1e-7)
-    # can fail: without the conformal term the moved start is carried differently
-    plain = PriorHyperparameters(weights=(1e-3,))
-    other = MotionBasis.fit(Y, DT, prior="gaussian", hyper=plain).condition(start, m[-1]).mean
-    assert np.abs(other - expected).max() > 1e-3
+    # can fail: without the conformal term, or with its scaling alone, the moved start is
+    # carried differently
+    for hyper in (
+        PriorHyperparameters(weights=(1e-3,)),
+        PriorHyperparameters(weights=(1e-3,), scale_weight=1e6),
+    ):
+        other = MotionBasis.fit(Y, DT, prior="gaussian", hyper=hyper).condition(start, m[-1])
+        assert np.abs(other.mean - expected).max() > 1e-3
 
 
-def test_conformal_factor_spans_scaling_and_plane_rotations(rng):
+def test_conformal_factors_span_scaling_and_plane_rotations(rng):
     Y = reaching_demos(rng, n_demos=4, n_steps=41, n_dims=3)
-    hyper = PriorHyperparameters(conformal_weight=2.0)
+    hyper = PriorHyperparameters(scale_weight=2.0, rotation_weight=0.5)
     prior = GaussianPrior.from_demonstrations(Y, hyper)
-    assert prior.factor.shape == (41 * 3, 4 + 4)  # 4 centred demos, I and 3 rotations
+    assert prior.factor.shape == (41 * 3, 4 + 1 + 3)  # 4 centred demos, scaling, 3 planes
     phi = prior.mean - prior.mean[-1]
     rot = np.zeros((3, 3))
     rot[0, 2], rot[2, 0] = -1.0, 1.0  # the (x, z) plane
-    cols = [phi.reshape(-1), (phi @ rot.T).reshape(-1)]
-    Phi = prior.factor[:, 4:]
-    for col in cols:  # each generator's column lies in the span of the conformal columns
+    Phi_s, Phi_r = prior.factor[:, 4:5], prior.factor[:, 5:]
+
+    def outside(Phi, col):
         resid = col - Phi @ np.linalg.lstsq(Phi, col, rcond=None)[0]
-        assert np.linalg.norm(resid) < 1e-9 * np.linalg.norm(col)
-    # scaled to w_c * n_steps * n_dims * v_bar, v_bar of the sample covariance alone
+        return np.linalg.norm(resid) / np.linalg.norm(col)
+
+    assert outside(Phi_s, phi.reshape(-1)) < 1e-9
+    assert outside(Phi_r, (phi @ rot.T).reshape(-1)) < 1e-9
+    # each block scaled to w * n_steps * n_dims * v_bar, v_bar of the sample covariance
     X = (Y - Y.mean(axis=0)).reshape(4, -1)
     v_bar = np.sum(X**2) / (3 * X.shape[1])
     assert prior.v_bar == pytest.approx(v_bar, rel=1e-12)
-    assert np.sum(Phi**2) == pytest.approx(2.0 * X.shape[1] * v_bar, rel=1e-12)
-    # can fail: a column outside the span (the mean itself, not about the goal)
-    col = prior.mean.reshape(-1)
-    assert np.linalg.norm(col - Phi @ np.linalg.lstsq(Phi, col, rcond=None)[0]) > 1e-3
+    assert np.sum(Phi_s**2) == pytest.approx(2.0 * X.shape[1] * v_bar, rel=1e-12)
+    assert np.sum(Phi_r**2) == pytest.approx(0.5 * X.shape[1] * v_bar, rel=1e-12)
+    # can fail: the scaling is not a rotation, the mean itself is not about the goal
+    assert outside(Phi_r, phi.reshape(-1)) > 0.1
+    assert outside(np.hstack([Phi_s, Phi_r]), prior.mean.reshape(-1)) > 1e-3
     # off by default
     assert GaussianPrior.from_demonstrations(Y, PriorHyperparameters()).factor.shape[1] == 4
 
 
-def test_conformal_weight_is_chosen_by_leave_one_out(rng):
-    """Demonstrations that are similarities of one shape about the goal: w_c large."""
+def test_conformal_weights_are_chosen_by_leave_one_out(rng):
+    """Demonstrations that are similarities of one shape about the goal: large weights."""
     s = np.linspace(0.0, 1.0, 101)
     shape = np.column_stack([1 - s, np.sin(np.pi * s) * 0.3])  # ends at the origin
     Y = []
@@ -235,13 +243,14 @@ def test_conformal_weight_is_chosen_by_leave_one_out(rng):
     Y = np.stack(Y) + rng.normal(0.0, 1e-4, (7, 101, 2))
     basis = MotionBasis.fit(Y, DT, prior="gaussian")
     sel = basis.prior_selection
-    assert sel is not None and sel.scores.shape == (6, 5, len(sel.conformal))
-    assert basis.gaussian.hyper.conformal_weight > 1.0
-    assert basis.gaussian.hyper.as_dict()["conformal_weight"] == (
-        basis.gaussian.hyper.conformal_weight
-    )
-    # can fail: the scores without the term (w_c = 0) are worse than the best with it
-    assert sel.scores[:, :, 0].min() > 2 * sel.scores.min()
+    assert sel is not None and sel.scores.shape == (6, 5, len(sel.scale), len(sel.rotation))
+    hyper = basis.gaussian.hyper
+    assert hyper.scale_weight > 1.0 and hyper.rotation_weight > 1.0
+    assert hyper.as_dict()["scale_weight"] == hyper.scale_weight
+    assert hyper.as_dict()["rotation_weight"] == hyper.rotation_weight
+    # can fail: the scores without the term, or without its rotations, are worse
+    assert sel.scores[:, :, 0, 0].min() > 2 * sel.scores.min()
+    assert sel.scores[:, :, :, 0].min() > 2 * sel.scores.min()
 
 
 # ------------------------------------------------------------------ errors
@@ -277,5 +286,7 @@ def test_errors_name_the_offending_condition(basis, demos):
         basis.condition(s, g, np.zeros(4), via=[(DT, s), (2 * DT, s)])
     basis.condition(s, g, np.zeros(4), via=[(DT, s), (3 * DT, s)])  # independent: fine
     assert issubclass(SingularBoundaryError, PcaimitError)
-    with pytest.raises(InvalidValueError, match="conformal_weight: expected a number >= 0, got -1"):
-        PriorHyperparameters(conformal_weight=-1.0)
+    with pytest.raises(InvalidValueError, match="scale_weight: expected a number >= 0, got -1"):
+        PriorHyperparameters(scale_weight=-1.0)
+    with pytest.raises(InvalidValueError, match="rotation_weight: expected a number >= 0, got nan"):
+        PriorHyperparameters(rotation_weight=float("nan"))

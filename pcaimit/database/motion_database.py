@@ -420,7 +420,8 @@ def _stored_prior(
         short_length=float(record["short_length"]),
         short_ratio=float(record["short_ratio"]),
         criterion=str(record["criterion"]),
-        conformal_weight=float(record.get("conformal_weight", 0.0)),  # absent before it existed
+        scale_weight=float(record.get("scale_weight", 0.0)),  # absent before they existed
+        rotation_weight=float(record.get("rotation_weight", 0.0)),
     )
     return GaussianPrior.from_arrays(
         arrays[f"{key}/gaussian_mean"],

@@ -26,23 +26,25 @@ instead. With the demonstrations flattened to ``y_i = vec(Y_i)`` (C order of
 - ``beta k_{ell_s}`` with ``ell_s = 0.01``, ``beta = 0.03``: a short-range term. It lets
   an exact *velocity* condition at an end bend the motion there only, instead of
   through a whole-motion wiggle of the smooth terms (measured on the 30 LASA shapes
-  with the held-out demonstrations' end velocities: 3.77 mm mean leave-one-out RMSE
-  without it, 2.73 mm with it; 2.757 mm either way with positions only;
+  with the held-out demonstrations' end velocities: 3.78 mm mean leave-one-out RMSE
+  without it, 2.73 mm with it; 2.749 mm either way with positions only;
   ``benchmarks/gaussian_prior_criteria.py``).
-- ``w_c Phi Phi^T``: the *conformal* term, a random scaling and rotation of the mean
-  about its goal. With ``phi = mu - mu(T)`` (shape ``(n_steps, n_dims)``) and the
-  generators ``G_0 = I`` and, for each coordinate plane ``(a, b)``, the rotation
-  ``G_ab`` (``-1`` at ``(a, b)``, ``+1`` at ``(b, a)``), the columns of ``Phi`` are
-  ``vec(phi G_g^T)``, scaled so that ``trace(Phi Phi^T) = n_steps n_dims v_bar``
-  (``conformal_factor``); ``w_c`` (unitless) is ``PriorHyperparameters.conformal_weight``.
-  Conditioned on a moved start it carries the demonstrated shape onto it as a scaled and
-  rotated copy (what the mean + Eq. 2.12 ramp and the sample covariance cannot do with 6
-  demonstrations). The rotations mix dimensions, so they assume dimensions of one unit
-  (positions); leave-one-out gives the term a small weight where it does not help.
-  Measured on the 30 LASA shapes (``benchmarks/gaussian_prior_averaging.py``, ``w_c`` a
-  third axis of the leave-one-out grid): 2.795 -> 2.757 mm mean leave-one-out RMSE,
-  best of all methods on 14 -> 15 shapes (positions); 2.759 -> 2.732 mm, 16 -> 18 shapes
-  (with end velocities).
+- ``w_s Phi_s Phi_s^T + w_r Phi_r Phi_r^T``: the *conformal* term, a random scaling
+  (``Phi_s``) and rotation (``Phi_r``) of the mean about its goal. With
+  ``phi = mu - mu(T)`` (shape ``(n_steps, n_dims)``), ``Phi_s = vec(phi)`` and one column
+  ``vec(phi G_ab^T)`` of ``Phi_r`` per coordinate plane ``(a, b)``, ``G_ab`` the rotation
+  generator (``-1`` at ``(a, b)``, ``+1`` at ``(b, a)``); each of ``Phi_s`` and ``Phi_r``
+  is scaled so that ``trace(Phi Phi^T) = n_steps n_dims v_bar`` (``conformal_factors``).
+  ``w_s``, ``w_r`` (unitless) are ``PriorHyperparameters.scale_weight`` and
+  ``rotation_weight``. Conditioned on a moved start it carries the demonstrated shape
+  onto it as a scaled and rotated copy (which neither the mean + Eq. 2.12 ramp nor the
+  sample covariance of 6 demonstrations does). The rotations mix dimensions, so they
+  assume dimensions of one unit (positions); leave-one-out gives a term a small weight
+  where it does not help. Measured on the 30 LASA shapes
+  (``benchmarks/gaussian_prior_averaging.py``; ``w_s`` and ``w_r`` two more axes of the
+  leave-one-out grid): 2.795 -> 2.749 mm mean leave-one-out RMSE, best of all methods on
+  14 -> 18 shapes (positions); 2.759 -> 2.732 mm, 16 -> 19 shapes (with end
+  velocities). One weight for both (``w_s = w_r``): 2.757 mm / 15 and 2.732 mm / 18.
 - ``v_bar = trace(U U^T) / (n_steps n_dims)`` in [unit^2]: the mean variance of the
   demonstrations, so the residual has the units of the data.
 
@@ -66,7 +68,7 @@ __all__ = [
     "SHORT_RATIO",
     "GaussianPrior",
     "PriorHyperparameters",
-    "conformal_factor",
+    "conformal_factors",
     "conformal_generators",
     "se_kernel",
 ]
@@ -99,8 +101,9 @@ class PriorHyperparameters:
         weights: ``c_a``, one per length, each > 0 (unitless, relative to ``v_bar``).
         short_length: ``ell_s`` of the short-range term.
         short_ratio: ``beta``; 0 switches the short-range term off.
-        conformal_weight: ``w_c`` of the conformal term, >= 0 (unitless, relative to
-            ``v_bar``); 0 switches it off.
+        scale_weight: ``w_s`` of the conformal term's scaling, >= 0 (unitless, relative
+            to ``v_bar``); 0 switches it off.
+        rotation_weight: ``w_r`` of its rotations, >= 0; 0 switches them off.
         criterion: how they were chosen: ``"loo-weighted"``, ``"loo-best"``
             (:mod:`~pcaimit.reconstruction.prior_selection`), ``"fixed"`` (defaults,
             fewer than 3 demonstrations) or ``"user"``.
@@ -111,7 +114,8 @@ class PriorHyperparameters:
     short_length: float = SHORT_LENGTH
     short_ratio: float = SHORT_RATIO
     criterion: str = "user"
-    conformal_weight: float = 0.0
+    scale_weight: float = 0.0
+    rotation_weight: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lengths", _positive("lengths", tuple(self.lengths)))
@@ -125,10 +129,10 @@ class PriorHyperparameters:
             raise InvalidValueError(
                 f"short_ratio: expected a number >= 0, got {self.short_ratio!r}"
             )
-        if not np.isfinite(self.conformal_weight) or self.conformal_weight < 0:
-            raise InvalidValueError(
-                f"conformal_weight: expected a number >= 0, got {self.conformal_weight!r}"
-            )
+        for name in ("scale_weight", "rotation_weight"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise InvalidValueError(f"{name}: expected a number >= 0, got {value!r}")
 
     @classmethod
     def single(
@@ -145,7 +149,8 @@ class PriorHyperparameters:
             "short_length": self.short_length,
             "short_ratio": self.short_ratio,
             "criterion": self.criterion,
-            "conformal_weight": self.conformal_weight,
+            "scale_weight": self.scale_weight,
+            "rotation_weight": self.rotation_weight,
         }
 
     def kernel(self, n_steps: int) -> NDArray[np.float64]:
@@ -173,37 +178,45 @@ def se_kernel(n_steps: int, length: float) -> NDArray[np.float64]:
 
 
 def conformal_generators(n_dims: int) -> NDArray[np.float64]:
-    """``G_g`` of the module docstring: the identity, then one rotation per plane ``(a, b)``.
+    """The rotation generators ``G_ab`` of the module docstring, one per plane ``a < b``.
 
     Returns:
-        shape ``(1 + n_dims (n_dims - 1) / 2, n_dims, n_dims)``, unitless.
+        shape ``(n_dims (n_dims - 1) / 2, n_dims, n_dims)``, unitless, skew-symmetric.
     """
-    out = [np.eye(n_dims)]
-    for a in range(n_dims):
-        for b in range(a + 1, n_dims):
-            g = np.zeros((n_dims, n_dims))
-            g[a, b], g[b, a] = -1.0, 1.0
-            out.append(g)
-    return np.stack(out)
+    out = np.zeros((n_dims * (n_dims - 1) // 2, n_dims, n_dims))
+    planes = [(a, b) for a in range(n_dims) for b in range(a + 1, n_dims)]
+    for i, (a, b) in enumerate(planes):
+        out[i, a, b], out[i, b, a] = -1.0, 1.0
+    return out
 
 
-def conformal_factor(mean: NDArray[np.float64], v_bar: float) -> NDArray[np.float64]:
-    """``Phi`` of the module docstring for ``w_c = 1``.
+def conformal_factors(
+    mean: NDArray[np.float64], v_bar: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``Phi_s`` and ``Phi_r`` of the module docstring (for ``w_s = w_r = 1``).
 
     Args:
         mean: ``mu``, shape ``(n_steps, n_dims)`` in [unit].
         v_bar: mean variance of the demonstrations in [unit^2].
 
     Returns:
-        shape ``(n_steps * n_dims, n_generators)`` in [unit], with
+        ``Phi_s`` shape ``(n_steps * n_dims, 1)`` and ``Phi_r`` shape
+        ``(n_steps * n_dims, n_dims (n_dims - 1) / 2)``, in [unit], each with
         ``trace(Phi Phi^T) = n_steps n_dims v_bar`` (zero if ``mu`` is constant).
     """
     phi = mean - mean[-1]
-    Phi = np.stack([(phi @ g.T).reshape(-1) for g in conformal_generators(mean.shape[1])], 1)
-    norm = float(np.sum(Phi**2))
-    if norm <= 0.0:
-        return np.zeros_like(Phi)
-    return np.asarray(Phi * np.sqrt(mean.size * v_bar / norm), dtype=np.float64)
+    scale = phi.reshape(-1, 1)
+    rotation = np.stack(
+        [(phi @ g.T).reshape(-1) for g in conformal_generators(mean.shape[1])], axis=1
+    ).reshape(scale.shape[0], -1)
+
+    def normalised(Phi: NDArray[np.float64]) -> NDArray[np.float64]:
+        norm = float(np.sum(Phi**2))
+        if norm <= 0.0:
+            return np.zeros_like(Phi)
+        return np.asarray(Phi * np.sqrt(mean.size * v_bar / norm), dtype=np.float64)
+
+    return normalised(scale), normalised(rotation)
 
 
 @dataclass(frozen=True)
@@ -212,8 +225,8 @@ class GaussianPrior:
 
     Attributes:
         mean: ``mu`` as a trajectory, shape ``(n_steps, n_dims)``.
-        factor: ``[U, sqrt(w_c) Phi]`` (the conformal columns only if ``w_c > 0``), shape
-            ``(n_steps * n_dims, n_factors)`` in [unit].
+        factor: ``[U, sqrt(w_s) Phi_s, sqrt(w_r) Phi_r]`` (each conformal block only if
+            its weight is > 0), shape ``(n_steps * n_dims, n_factors)`` in [unit].
         hyper: the residual kernel's :class:`PriorHyperparameters`.
         v_bar: mean variance of the demonstrations in [unit^2].
     """
@@ -236,9 +249,12 @@ class GaussianPrior:
         X = (Y - mean).reshape(n_demos, n_steps * n_dims)
         factor = np.ascontiguousarray(X.T / np.sqrt(max(n_demos - 1, 1)))
         v_bar = float(np.sum(factor**2) / (n_steps * n_dims))
-        if hyper.conformal_weight > 0:
-            Phi = conformal_factor(mean, v_bar) * np.sqrt(hyper.conformal_weight)
-            factor = np.ascontiguousarray(np.hstack([factor, Phi]))
+        scale, rotation = conformal_factors(mean, v_bar)
+        blocks = [factor]
+        for Phi, w in ((scale, hyper.scale_weight), (rotation, hyper.rotation_weight)):
+            if w > 0 and Phi.shape[1] > 0:
+                blocks.append(Phi * np.sqrt(w))
+        factor = np.ascontiguousarray(np.hstack(blocks))
         return cls.from_arrays(mean, factor, hyper, v_bar=v_bar)
 
     @classmethod
