@@ -202,7 +202,7 @@ class TemporaryServer:
         if self.database is None:
             # a new run folder starts from the migrated template (server_database)
             self.database = ServerDatabase.prepare(log.parent)
-            if self.database.from_template and self.database.path is not None:
+            if self.database.from_template:
                 self.created.extend(self.database.files())
         env = {
             **os.environ,

@@ -148,18 +148,17 @@ class ServerDatabase:
         except importlib.metadata.PackageNotFoundError:
             return plan
         if not path.exists():
-            plan.created = True
             template = template_path(version)
             revision = _revision(template)
             if revision is None:
                 with contextlib.suppress(OSError):
                     template.unlink()  # unreadable: made again by the next new database
+                plan.created = True
                 return plan
             _copy_database(template, path)
-            plan.created = False
             plan.from_template = True
             plan._write_marker(version, revision)
-        if plan._marked_at_head(version):
+        if plan._marked_at_head(version):  # the copy is checked too, before it is trusted
             plan.env = dict(_SKIP)
         return plan
 
