@@ -84,8 +84,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from benchmarks.gaussian_prior_families import covariances, errors
 from pcaimit.comparison.lasa import lasa_names, load_lasa
-from pcaimit.reconstruction.gaussian_prior import conformal_factors, se_kernel
+from pcaimit.reconstruction.gaussian_prior import conformal_factors
 from pcaimit.reconstruction.prior_selection import DEFAULT_LENGTHS, DEFAULT_RATIOS, TEMPERATURE
 from pcaimit.reconstruction.trajectory_distribution import ConstraintPattern, constraint_matrix
 
@@ -128,40 +129,14 @@ def candidate_weights() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 
 def parts(train: NDArray[np.float64], CT: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``.
-
-    The scaling and rotation blocks are those of ``fit``
+    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``:
+    the parts of ``gaussian_prior_families`` plus the scaling and rotation blocks of ``fit``
     (:func:`pcaimit.reconstruction.gaussian_prior.conformal_factors`).
     """
-    n, n_steps, n_dims = train.shape
-    mean = train.mean(axis=0)
-    X = (train - mean).reshape(n, -1)
-    S = X.T @ X / (n - 1)
-    v_bar = np.trace(S) / S.shape[0]
-    s = np.linspace(0.0, 1.0, n_steps)
-    eye = np.eye(n_dims)
-    phi = mean - mean[-1]
-    mp = np.kron(phi @ phi.T, eye)
-    mp *= v_bar / (np.trace(mp) / S.shape[0])
-    Phi_s, Phi_r = conformal_factors(mean, float(v_bar))
-    covs = [
-        S,
-        v_bar * np.kron(se_kernel(n_steps, 0.01), eye),
-        v_bar * np.kron(np.outer(1 - s, 1 - s) + np.outer(s, s), eye),
-        mp,
-        Phi_s @ Phi_s.T,
-        Phi_r @ Phi_r.T,
-        *(v_bar * np.kron(se_kernel(n_steps, ell), eye) for ell in DEFAULT_LENGTHS),
-    ]
-    return mean.reshape(-1), np.stack([c @ CT for c in covs])
-
-
-def errors(mean, A, C, held, W):
-    """Posterior-mean errors of every candidate, shape ``(n_cand, N)``."""
-    SC = np.einsum("cp,pnm->cnm", W, A)
-    rhs = np.broadcast_to(C @ (held - mean), (len(W), C.shape[0]))[..., None]
-    x = np.linalg.solve(C @ SC, rhs)
-    return mean - held + (SC @ x)[..., 0]
+    mean, covs, v_bar = covariances(train)
+    Phi_s, Phi_r = conformal_factors(mean, v_bar)
+    covs = {**covs, "scale": Phi_s @ Phi_s.T, "rot": Phi_r @ Phi_r.T}
+    return mean.reshape(-1), np.stack([covs[p] @ CT for p in PARTS])
 
 
 def ramp_errors(train: NDArray[np.float64], held: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -75,34 +75,44 @@ def candidate_weights() -> tuple[NDArray[np.float64], dict[str, NDArray[np.bool_
     return np.array(rows), families
 
 
-def parts(train: NDArray[np.float64], CT: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``."""
+def covariances(
+    train: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], dict[str, NDArray[np.float64]], float]:
+    """The mean ``(n_steps, n_dims)`` of ``train`` ``(n, n_steps, n_dims)``, every covariance
+    part of the module docstring by its name in :data:`PARTS`, ``(N, N)``, and ``v_bar``."""
     n, n_steps, n_dims = train.shape
     mean = train.mean(axis=0)
     X = (train - mean).reshape(n, -1)
     S = X.T @ X / (n - 1)
-    v_bar = np.trace(S) / S.shape[0]
+    v_bar = float(np.trace(S) / S.shape[0])
     same_dim = np.kron(np.ones((n_steps, n_steps)), np.eye(n_dims))
     s = np.linspace(0.0, 1.0, n_steps)
     eye = np.eye(n_dims)
     phi = mean - mean[-1]
     mp = np.kron(phi @ phi.T, eye)
     mp *= v_bar / (np.trace(mp) / S.shape[0])
-    covs = [
-        S,
-        S * same_dim,
-        v_bar * np.kron(se_kernel(n_steps, 0.01), eye),
-        v_bar * np.kron(np.outer(1 - s, 1 - s) + np.outer(s, s), eye),
-        mp,
-        *(v_bar * np.kron(se_kernel(n_steps, ell), eye) for ell in DEFAULT_LENGTHS),
-    ]
-    return mean.reshape(-1), np.stack([c @ CT for c in covs])
+    covs = {
+        "joint": S,
+        "perdim": S * same_dim,
+        "short": v_bar * np.kron(se_kernel(n_steps, 0.01), eye),
+        "ramp": v_bar * np.kron(np.outer(1 - s, 1 - s) + np.outer(s, s), eye),
+        "map": mp,
+        **{f"se{ell}": v_bar * np.kron(se_kernel(n_steps, ell), eye) for ell in DEFAULT_LENGTHS},
+    }
+    return mean, covs, v_bar
+
+
+def parts(train: NDArray[np.float64], CT: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """The mean ``(N,)`` and every part's ``Sigma_p C^T``, shape ``(n_parts, N, n_cond)``."""
+    mean, covs, _ = covariances(train)
+    return mean.reshape(-1), np.stack([covs[p] @ CT for p in PARTS])
 
 
 def errors(mean, A, C, held, W):
     """Posterior-mean errors of every candidate, shape ``(n_cand, N)``."""
-    SC = (W @ A.reshape(len(A), -1)).reshape(len(W), *A.shape[1:])
-    x = np.linalg.solve(C @ SC, np.broadcast_to(C @ (held - mean), (len(W), C.shape[0]))[..., None])
+    SC = np.einsum("cp,pnm->cnm", W, A)
+    rhs = np.broadcast_to(C @ (held - mean), (len(W), C.shape[0]))[..., None]
+    x = np.linalg.solve(C @ SC, rhs)
     return mean - held + (SC @ x)[..., 0]
 
 
