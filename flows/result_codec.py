@@ -45,6 +45,8 @@ import numpy as np
 from prefect.serializers import Serializer
 from pydantic import Field
 
+from pcaimit.errors import PcaimitError
+
 __all__ = ["FORMAT", "ProjectSerializer", "RecordFormatError", "decode", "encode"]
 
 #: What a MotionBasis and a MotionDatabase are stored as: their constructor arguments, by name.
@@ -126,7 +128,7 @@ def _encode(obj: Any) -> Any:
     if isinstance(obj, Arm):
         return {
             "$arm": {
-                "model": obj.model.saveToString(),
+                "model": obj.model_archive(),
                 "frame_ids": _encode(dict(obj._frame_ids)),
                 "rest": _encode(np.asarray(obj.rest_posture)),
                 "name": obj.name,
@@ -283,20 +285,18 @@ def _decode(node: Any, where: str) -> Any:
 
 
 def _decode_arm(body: Any, where: str) -> Any:
-    import pinocchio as pin
-
-    from pcaimit.robot.arm import _rebuild_arm
+    from pcaimit.robot.arm import arm_from_archive
 
     if not isinstance(body, dict) or not isinstance(body.get("model"), str):
         raise RecordFormatError(f"{where}: $arm holds the model as a string")
     rest = {k: v for k, v in body.items() if k != "model"}
     f = _fields(rest, ("frame_ids", "rest", "name", "urdf_path"), f"{where}.Arm")
-    model = pin.Model()
     try:
-        model.loadFromString(body["model"])
-    except Exception as exc:  # Boost's archive errors are RuntimeError or ArgumentError
+        return arm_from_archive(body["model"], f["frame_ids"], f["rest"], f["name"], f["urdf_path"])
+    except PcaimitError:
+        raise  # the archive loaded; the arm itself is wrong
+    except (RuntimeError, ValueError, TypeError) as exc:  # Boost: RuntimeError, ArgumentError
         raise RecordFormatError(f"{where}.model: not a Pinocchio model ({exc})") from None
-    return _rebuild_arm(model, f["frame_ids"], f["rest"], f["name"], f["urdf_path"])
 
 
 def decode(data: bytes) -> Any:

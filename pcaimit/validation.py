@@ -77,6 +77,8 @@ def check_array(
 
 def check_finite(arr: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     """Raise :class:`InvalidValueError` naming the first non-finite entry of ``arr``."""
+    if np.isfinite(arr).all():
+        return arr
     bad = ~np.isfinite(arr)
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])

@@ -280,3 +280,31 @@ def test_kernel_derivative_transpose_equals_the_dense_product() -> None:
         np.testing.assert_allclose(_derivative_transpose(x, 0.02), dense, atol=1e-12, rtol=0)
         # and it is the transpose, not the derivative itself
         assert not np.allclose(_derivative_transpose(x, 0.02), derivative_matrix(n, 0.02) @ x)
+
+
+def test_read_only_and_strided_inputs_give_the_same_ik_and_stay_unchanged(arm: Arm) -> None:
+    """The kernel takes a writable C array as it is and copies any other; it writes
+    nothing into its inputs."""
+    rng = np.random.default_rng(7)
+    q = trajectories(arm, rng, 1, 50)[0]
+    p = arm.augmented(q)
+    before = p.copy()
+    with kernels_for("numba"):
+        plain = arm.ik(p, q[0])
+        np.testing.assert_array_equal(p, before)
+        frozen = p.copy()
+        frozen.setflags(write=False)
+        np.testing.assert_array_equal(arm.ik(frozen, q[0]), plain)
+        wide = np.zeros((50, 8))
+        wide[:, ::2] = p
+        np.testing.assert_array_equal(arm.ik(wide[:, ::2], q[0]), plain)
+    with kernels_for("numpy"):
+        np.testing.assert_allclose(arm.ik(p, q[0]), plain, atol=TOL)
+
+
+def test_load_kernels_loads_them_only_where_they_are_used(arm: Arm, monkeypatch) -> None:
+    from pcaimit.robot.load_kernels import load_kernels
+
+    assert load_kernels(arm) is True
+    monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
+    assert load_kernels(arm) is False

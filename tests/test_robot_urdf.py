@@ -274,7 +274,8 @@ def test_digest_identifies_the_arm(second_arm: Arm, second_arm_path: Path) -> No
     fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert fresh.stdout.strip() == digest
     # every defining part changes it
-    model, frame_ids, rest, name, _ = arm.__reduce__()[1]
+    _, frame_ids, rest, name, _ = arm.__reduce__()[1]
+    model = arm.model
     moved = rest.copy()
     moved[3] -= 0.1
     assert Arm(model, frame_ids, rest_posture=moved, name=name).digest() != digest
@@ -286,3 +287,34 @@ def test_digest_identifies_the_arm(second_arm: Arm, second_arm_path: Path) -> No
     limited.upperPositionLimit[0] -= 0.01
     assert Arm(limited, frame_ids, rest_posture=rest, name=name).digest() != digest
     assert second_arm.digest() != digest
+
+
+def test_an_arm_unpickled_again_in_a_process_is_the_one_built_first(second_arm: Arm) -> None:
+    """A process pool unpickles the arm once per offspring task: the second and later
+    times are a lookup (the arm is immutable; its data buffers are per thread)."""
+    import pickle
+
+    arm = Arm.default()
+    data = pickle.dumps(arm)
+    first = pickle.loads(data)
+    assert first is not arm and first.digest() == arm.digest()
+    assert pickle.loads(data) is first
+    assert pickle.loads(pickle.dumps(first)) is first
+    other = pickle.loads(pickle.dumps(second_arm))
+    assert other is not first and other.digest() == second_arm.digest()
+    assert other.urdf_path == second_arm.urdf_path
+    # the rest posture is part of what is looked up
+    moved = Arm(arm.model, arm._frame_ids, rest_posture=arm.rest_posture * 0.5, name=arm.name)
+    clone = pickle.loads(pickle.dumps(moved))
+    assert clone is not first
+    np.testing.assert_array_equal(clone.rest_posture, moved.rest_posture)
+
+
+def test_arm_from_archive_refuses_what_is_not_a_model_archive() -> None:
+    from pcaimit.robot.arm import arm_from_archive
+
+    arm = Arm.default()
+    with pytest.raises(RuntimeError):
+        arm_from_archive("not an archive", arm._frame_ids, arm.rest_posture, arm.name)
+    with pytest.raises(InvalidValueError, match="rest_posture"):
+        arm_from_archive(arm.model_archive(), arm._frame_ids, arm.upper + 1.0, arm.name)

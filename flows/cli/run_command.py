@@ -8,11 +8,13 @@ server starts.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import logging
 import shutil
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -240,6 +242,17 @@ def run_command(args: argparse.Namespace) -> int:
             early.stop()
 
 
+def _load_kernels(configs: list[Any]) -> None:
+    """Load the compiled kernels of the runs' arms
+    (:func:`pcaimit.robot.load_kernels.load_kernels`); an error here is the flow's to
+    report, when it builds the arm itself."""
+    from pcaimit.robot.load_kernels import load_kernels
+
+    for cfg in configs:
+        with contextlib.suppress(Exception):
+            load_kernels(cfg.robot.build())
+
+
 def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) -> int:
     if any(c.track for c in configs):
         quiet_mlflow()
@@ -251,6 +264,10 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
 
     route_prefect_console_to_log()
     t_imports = time.perf_counter() - t0
+    # the compiled kernels load (1-2.5 s) while the server finishes booting
+    threading.Thread(
+        target=_load_kernels, args=(configs,), name="pcaimit-load-kernels", daemon=True
+    ).start()
     with prefect_server(started=early) as api:
         _say(
             f"[{', '.join(c.name for c in configs)}] Prefect API {api} ready "

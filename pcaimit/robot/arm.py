@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +94,8 @@ class Arm:
     """
 
     _urdf_path: Path | None = None
+    _archive: str | None = None  # the model's serialisation archive, made once
+    _digest: str | None = None  # digest(), made once
 
     def __init__(
         self,
@@ -146,11 +149,23 @@ class Arm:
             )
 
     def __reduce__(self) -> tuple[Any, ...]:
-        """Pickle by the constructor arguments (for process pools and Dask workers)."""
+        """Pickle by the constructor arguments, the model as its archive (for process pools
+        and Dask workers): a process that unpickles the same arm again gets the one it
+        built the first time (:func:`arm_from_archive`), not a new one (5-7 ms each, once
+        per offspring task of a process pool)."""
+        archive = self.model_archive()
+        rest = np.array(self._rest)
         return (
-            _rebuild_arm,
-            (self._model, self._frame_ids, np.array(self._rest), self._name, self.urdf_path),
+            arm_from_archive,
+            (archive, dict(self._frame_ids), rest, self._name, self.urdf_path),
         )
+
+    def model_archive(self) -> str:
+        """The Pinocchio model's serialisation archive (``pin.Model.saveToString``), made
+        on the first call."""
+        if self._archive is None:
+            self._archive = str(self._model.saveToString())
+        return self._archive
 
     @property
     def urdf_path(self) -> Path | None:
@@ -167,8 +182,10 @@ class Arm:
         model, frames, rest posture and name, in any process, or unpickled) give equal
         digests; changing any of them changes the digest.
         """
+        if self._digest is not None:
+            return self._digest
         h = hashlib.sha256(b"pcaimit.robot.Arm\0")
-        model = self._model.saveToString().encode()
+        model = self.model_archive().encode()
         h.update(f"model:{len(model)}\0".encode())
         h.update(model)
         for role, fid in sorted(self._frame_ids.items()):
@@ -177,7 +194,8 @@ class Arm:
         h.update(f"rest:{rest.shape}\0".encode())
         h.update(rest.tobytes())
         h.update(f"name:{self._name!r}\0".encode())
-        return h.hexdigest()
+        self._digest = h.hexdigest()
+        return self._digest
 
     def _buffer(self) -> pin.Data:
         """This thread's Pinocchio data (Pinocchio writes its results into it, so threads
@@ -511,6 +529,53 @@ class Arm:
 
     def __repr__(self) -> str:
         return f"Arm({self._name!r}, joints={list(self._joint_names)!r})"
+
+
+#: Arms :func:`arm_from_archive` built in this process, newest last (at most 8).
+_REBUILT: OrderedDict[tuple[Any, ...], Arm] = OrderedDict()
+_REBUILT_LOCK = threading.Lock()
+_REBUILT_MAX = 8
+
+
+def arm_from_archive(
+    archive: str,
+    frame_ids: dict[str, int],
+    rest: ArrayLike,
+    name: str,
+    urdf_path: Path | None = None,
+) -> Arm:
+    """The arm of a model archive (:meth:`Arm.model_archive`), frame table, rest posture
+    ``(7,)`` [rad] and name: the inverse of pickling an :class:`Arm`.
+
+    The same arguments in the same process give the same (immutable, thread-safe) object:
+    the first call builds it, later ones find it among the last 8 built.
+
+    Raises:
+        RuntimeError: ``archive`` is not a Pinocchio model archive (Boost's error).
+        InvalidValueError: what the :class:`Arm` constructor raises.
+    """
+    rest_arr = np.array(rest, dtype=np.float64)
+    key = (
+        archive,
+        tuple(sorted(frame_ids.items())),
+        rest_arr.tobytes(),
+        name,
+        None if urdf_path is None else str(urdf_path),
+    )
+    with _REBUILT_LOCK:
+        arm = _REBUILT.get(key)
+        if arm is not None:
+            _REBUILT.move_to_end(key)
+            return arm
+    model = pin.Model()
+    model.loadFromString(archive)
+    arm = _rebuild_arm(model, frame_ids, rest_arr, name, urdf_path)
+    arm._archive = archive
+    with _REBUILT_LOCK:
+        arm = _REBUILT.setdefault(key, arm)
+        while len(_REBUILT) > _REBUILT_MAX:
+            _REBUILT.popitem(last=False)
+    return arm
 
 
 def _rebuild_arm(

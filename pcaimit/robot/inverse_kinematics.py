@@ -24,7 +24,8 @@ continuous branch leaves the joint limits and the other one does not.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from functools import cached_property
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,6 +123,13 @@ def shoulder_offset(geometry: ChainGeometry) -> tuple[float, int]:
     dists = [_distance_to_line(origin, geometry.origins[i], geometry.axes[i]) for i in range(3)]
     i = int(np.argmax(dists))
     return float(dists[i]), i
+
+
+def _writable_c(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a`` if it is a writable C-contiguous float64 array, else such a copy."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 @dataclass(frozen=True)
@@ -275,29 +283,15 @@ class GeometricIK:
             raise InvalidValueError("implementation='numba': numba is not installed")
         n_batch, n_steps = p.shape[:2]
         per_frame = q_ref.ndim == 3
-        # fresh writable C arrays: one compiled signature (numba types read-only apart)
+        # writable C float64 arrays (numba compiles read-only arrays as another type)
         q, code, joint, value = module.geometric_ik(
-            np.array(p, dtype=np.float64, order="C").reshape(-1, 4),
-            np.array(q_ref, dtype=np.float64, order="C").reshape(-1, 7),
+            _writable_c(p).reshape(-1, 4),
+            _writable_c(q_ref).reshape(-1, 7),
             n_batch,
             n_steps,
             continuous,
             per_frame,
-            self.axes,
-            self.elbow,
-            self.wrist_offset,
-            self.x_perp,
-            self.lower,
-            self.upper,
-            self.wrist_angles,
-            self.k,
-            self.c,
-            self.phi,
-            self.reach.r_min,
-            self.reach.r_max,
-            self.bend_sign,
-            self._straight_tol,
-            LIMIT_TOL,
+            *self._kernel_constants,
         )
         shape = (n_batch, n_steps)
         code = code.reshape(shape)
@@ -309,10 +303,32 @@ class GeometricIK:
             value=value.reshape(shape),
         )
 
-    @property
+    @cached_property
     def _straight_tol(self) -> float:
         """Below this ``|d|`` [m] the arm counts as straight (``STRAIGHT_TOL * |elbow|``)."""
         return STRAIGHT_TOL * float(np.linalg.norm(self.elbow))
+
+    @cached_property
+    def _kernel_constants(self) -> tuple[Any, ...]:
+        """The arm's arguments of :func:`pcaimit.robot.ik_kernels.geometric_ik`, made once
+        (their tuple costs as much as the kernel on a single target)."""
+        return (
+            _writable_c(self.axes),
+            _writable_c(self.elbow),
+            _writable_c(self.wrist_offset),
+            _writable_c(self.x_perp),
+            _writable_c(self.lower),
+            _writable_c(self.upper),
+            _writable_c(self.wrist_angles),
+            float(self.k),
+            float(self.c),
+            float(self.phi),
+            float(self.reach.r_min),
+            float(self.reach.r_max),
+            float(self.bend_sign),
+            self._straight_tol,
+            LIMIT_TOL,
+        )
 
     def _solve_numpy(
         self, p: NDArray[np.float64], q_ref: NDArray[np.float64], continuous: bool
