@@ -310,8 +310,9 @@ def outside_api_url() -> str | None:
 def prefect_server(timeout: int = 120, *, started: TemporaryServer | None = None) -> Iterator[str]:
     """The Prefect API for this run: the configured one, or one temporary server.
 
-    If ``PREFECT_API_URL`` is set (a running server, or ``prefect_test_harness``), it is
-    used, after checking that it answers; otherwise the temporary server ``started`` (or
+    If ``PREFECT_API_URL`` is set (a running server, or ``prefect_test_harness``) and is
+    not the URL of ``started`` (which the command puts there before prefect is imported),
+    it is used, after checking that it answers; otherwise the temporary server ``started`` (or
     a new :class:`TemporaryServer`) is waited for, its URL put into the settings and into
     ``os.environ`` (inherited by worker processes), and stopped on exit. Its own output
     (the shutdown tracebacks of its services among it) goes to
@@ -327,7 +328,7 @@ def prefect_server(timeout: int = 120, *, started: TemporaryServer | None = None
     import prefect.settings
 
     current = prefect.settings.PREFECT_API_URL.value()
-    if current:
+    if current and (started is None or str(current) != started.api_url):
         if started is not None:
             started.stop()
         if not _answers(str(current), timeout=5.0):

@@ -60,3 +60,35 @@ def test_kill_9_of_a_run_leaves_no_server_behind(tmp_path):
             run.kill()
         for pid in _processes_with_home(home):
             os.kill(pid, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")
+def test_a_run_on_the_process_pool_leaves_no_server_behind(tmp_path):
+    """The process pool's event forwarding runs in a thread Prefect starts itself, which
+    reads Prefect's settings of import time: without the run's API URL there, it started
+    an ephemeral Prefect server of its own, left running (holding the run's output open)
+    after the run ended."""
+    home = tmp_path / "prefect-home"
+    env = {
+        **os.environ,
+        "PREFECT_HOME": str(home),
+        "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(tmp_path / "results"),
+    }
+    env.pop("PREFECT_API_URL", None)
+    argv = [sys.executable, "-m", "pcaimit_flows.cli", "run", "--case", "table"]
+    argv += ["--no-track", "--no-record", "--task-runner", "processes", "--workers", "2"]
+    argv += ["--max-generations", "1"]
+    log = tmp_path / "run.log"
+    try:
+        with open(log, "wb") as out:  # a file, not a pipe a left-over process would hold
+            done = subprocess.run(argv, cwd=tmp_path, env=env, stdout=out, stderr=out)
+        assert done.returncode == 0, log.read_text(errors="replace")[-3000:]
+        deadline = time.monotonic() + 10
+        left = _processes_with_home(home)
+        while left and time.monotonic() < deadline:
+            time.sleep(0.2)
+            left = _processes_with_home(home)
+        assert not left, f"left behind after a normal end: {left}"
+    finally:
+        for pid in _processes_with_home(home):
+            os.kill(pid, signal.SIGKILL)

@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import importlib.util
 import logging
+import os
 import shutil
 import sys
 import textwrap
@@ -226,11 +227,17 @@ def run_command(args: argparse.Namespace) -> int:
     # the server boots (8-9 s, most of it imports) while the inputs are checked and prefect
     # and mlflow imported; a bad input stops it before it has even bound its port
     early = None if outside else TemporaryServer.start()
+    if early is not None:
+        # before prefect is imported: Prefect's settings of import time are all that the
+        # threads it starts itself see (the process pool's event forwarding); without the
+        # URL there, that thread started an ephemeral server of its own, left running
+        os.environ["PREFECT_API_URL"] = early.api_url
     try:
         configs = pipeline_configs(args)
     except BaseException:
         if early is not None:
             early.abandon()  # a refused command leaves nothing behind
+            os.environ.pop("PREFECT_API_URL", None)
         raise
     names = ", ".join(c.name for c in configs)
     where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
@@ -240,6 +247,7 @@ def run_command(args: argparse.Namespace) -> int:
     finally:
         if early is not None:
             early.stop()
+            os.environ.pop("PREFECT_API_URL", None)
 
 
 def _load_kernels(configs: list[Any]) -> None:
