@@ -80,12 +80,10 @@ def check_finite(arr: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     if np.isfinite(arr).all():
         return arr
     bad = ~np.isfinite(arr)
-    if bad.any():
-        index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InvalidValueError(
-            f"{name}: {int(bad.sum())} non-finite value(s), first at index {index} ({arr[index]!r})"
-        )
-    return arr
+    index = tuple(int(i) for i in np.argwhere(bad)[0])
+    raise InvalidValueError(
+        f"{name}: {int(bad.sum())} non-finite value(s), first at index {index} ({arr[index]!r})"
+    )
 
 
 def check_positive(value: Any, name: str) -> float:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +45,17 @@ def processes_with_env(entry: str) -> dict[int, str]:
         if want in env:
             out[int(proc.name)] = cmd
     return out
+
+
+def processes_left(entry: str, seconds: float = 10.0) -> dict[int, str]:
+    """:func:`processes_with_env` once it is empty, or after ``seconds`` (processes that
+    are still stopping get that long)."""
+    deadline = time.monotonic() + seconds
+    left = processes_with_env(entry)
+    while left and time.monotonic() < deadline:
+        time.sleep(0.2)
+        left = processes_with_env(entry)
+    return left
 
 
 def lab_fixture(name: str) -> Path:

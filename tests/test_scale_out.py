@@ -21,7 +21,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from conftest import processes_with_env
+from conftest import processes_left
 
 pytestmark = pytest.mark.pipeline
 
@@ -173,11 +173,7 @@ def test_readme_multi_machine_recipe_on_one_machine(tmp_path):
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-        deadline = time.monotonic() + 10
-        left = processes_with_env(marker)
-        while left and time.monotonic() < deadline:
-            time.sleep(0.2)
-            left = processes_with_env(marker)
+        left = processes_left(marker)
         for pid in left:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)

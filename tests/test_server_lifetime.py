@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import processes_with_env
+from conftest import processes_left, processes_with_env
 
 pytestmark = pytest.mark.pipeline
 
@@ -21,15 +21,22 @@ def _processes_with_home(home: Path) -> dict[int, str]:
     return processes_with_env(f"PREFECT_HOME={home}")
 
 
-@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")
-def test_kill_9_of_a_run_leaves_no_server_behind(tmp_path):
-    home = tmp_path / "prefect-home"
+def _run_env(home: Path, tmp_path: Path) -> dict[str, str]:
+    """The environment of a ``pcaimit run`` with its own Prefect home and results, and no
+    outside API (so that it starts its temporary server)."""
     env = {
         **os.environ,
         "PREFECT_HOME": str(home),
         "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(tmp_path / "results"),
     }
     env.pop("PREFECT_API_URL", None)
+    return env
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")
+def test_kill_9_of_a_run_leaves_no_server_behind(tmp_path):
+    home = tmp_path / "prefect-home"
+    env = _run_env(home, tmp_path)
     run = subprocess.Popen(
         [sys.executable, "-m", "pcaimit_flows.cli", "run", "--case", "table", "--no-track"],
         cwd=tmp_path,
@@ -49,11 +56,7 @@ def test_kill_9_of_a_run_leaves_no_server_behind(tmp_path):
         time.sleep(1.0)  # the guard starts right after the server answers
         os.kill(run.pid, signal.SIGKILL)
         run.wait()
-        deadline = time.monotonic() + 10
-        left = _processes_with_home(home)
-        while left and time.monotonic() < deadline:
-            time.sleep(0.2)
-            left = _processes_with_home(home)
+        left = processes_left(f"PREFECT_HOME={home}")
         assert not left, f"left behind 10 s after kill -9: {left}"
     finally:
         if run.poll() is None:
@@ -69,12 +72,7 @@ def test_a_run_on_the_process_pool_leaves_no_server_behind(tmp_path):
     an ephemeral Prefect server of its own, left running (holding the run's output open)
     after the run ended."""
     home = tmp_path / "prefect-home"
-    env = {
-        **os.environ,
-        "PREFECT_HOME": str(home),
-        "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(tmp_path / "results"),
-    }
-    env.pop("PREFECT_API_URL", None)
+    env = _run_env(home, tmp_path)
     argv = [sys.executable, "-m", "pcaimit_flows.cli", "run", "--case", "table"]
     argv += ["--no-track", "--no-record", "--task-runner", "processes", "--workers", "2"]
     argv += ["--max-generations", "1"]
@@ -83,11 +81,7 @@ def test_a_run_on_the_process_pool_leaves_no_server_behind(tmp_path):
         with open(log, "wb") as out:  # a file, not a pipe a left-over process would hold
             done = subprocess.run(argv, cwd=tmp_path, env=env, stdout=out, stderr=out)
         assert done.returncode == 0, log.read_text(errors="replace")[-3000:]
-        deadline = time.monotonic() + 10
-        left = _processes_with_home(home)
-        while left and time.monotonic() < deadline:
-            time.sleep(0.2)
-            left = _processes_with_home(home)
+        left = processes_left(f"PREFECT_HOME={home}")
         assert not left, f"left behind after a normal end: {left}"
     finally:
         for pid in _processes_with_home(home):
