@@ -17,6 +17,7 @@ feasible value on the 5-degree grid of the condition sets (:func:`snap_q_E`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,7 +26,7 @@ from pcaimit.reconstruction import MotionBasis
 from pcaimit.reconstruction.lowpass import lowpass_operator
 from pcaimit.reconstruction.motion_basis import Prior
 from pcaimit.robot.arm import Arm
-from pcaimit.workspace.condition_sets import Q_E_GRID, nearest_on_circle
+from pcaimit.workspace.condition_sets import Q_E_GRID, DistanceWeightedQE, nearest_on_circle
 from pcaimit.workspace.regions import Workspace
 
 __all__ = ["Cluster", "build_clusters", "snap_q_E"]
@@ -45,6 +46,12 @@ class Cluster:
     region: int
     basis: MotionBasis
     targets: NDArray[np.float64]
+
+    @cached_property
+    def q_E_rule(self) -> DistanceWeightedQE:
+        """The evolution's ``q_E`` rule over :attr:`targets` (before snapping, :func:`snap_q_E`):
+        ``q_E_rule(xyz)`` in [rad] for a target ``(3,)`` in [m]."""
+        return DistanceWeightedQE(self.targets)
 
 
 def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:

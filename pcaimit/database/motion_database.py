@@ -33,10 +33,21 @@ from pcaimit.reconstruction.gaussian_prior import GaussianPrior, PriorHyperparam
 from pcaimit.robot.arm import Arm
 from pcaimit.robot.bundled_arms import bundled_arm, bundled_arms
 from pcaimit.validation import check_array
-from pcaimit.workspace.condition_sets import distance_weighted_q_E
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
+
+
+def _prepared(p: NDArray[np.float64]) -> bool:
+    """``p`` is what :meth:`pcaimit.robot.Arm.compiled_trajectory_ik` takes unchecked: a
+    writable C-contiguous finite float64 array (the bases' trajectories are)."""
+    flags = p.flags
+    return (
+        p.dtype == np.float64
+        and flags.c_contiguous
+        and flags.writeable
+        and bool(np.isfinite(p).all())
+    )
 
 
 def _check_q_E(q_E: Any) -> float | None:
@@ -187,18 +198,37 @@ class MotionDatabase:
         A target inside the workspace in a region without a cluster uses the populated
         region with the nearest centre (flagged like an outside target).
         """
+        return self._cluster_for(check_array(xyz, "target", (3,)), nearest)
+
+    def _cluster_for(self, xyz: NDArray[np.float64], nearest: bool) -> ClusterLookup:
+        """:meth:`cluster_for` of a checked target ``(3,)``."""
+        cluster = self._by_region.get(self.workspace.first_region(*xyz.tolist()))
+        if cluster is not None:
+            return ClusterLookup(cluster, False)
         region, outside = self.workspace.region_of(xyz, nearest=nearest)
         cluster = self._by_region.get(region)
         if cluster is None:
             regions = np.array(sorted(self._by_region))
-            d = np.linalg.norm(self._centres[regions] - np.asarray(xyz, float), axis=1)
+            d = np.linalg.norm(self._centres[regions] - xyz, axis=1)
             cluster, outside = self._by_region[int(regions[int(np.argmin(d))])], True
         return ClusterLookup(cluster, outside)
 
     # ---------------------------------------------------------------- online generation
+    # The hot path (about 0.3 ms on a 2-core machine, 0.6 ms before issue 11) avoids the
+    # array checks and copies of the general calls where its own inputs are already
+    # checked: the region by comparisons of floats, the q_E rule with the cluster's sines
+    # and cosines taken once, and the compiled IK on the arrays it built
+    # (Arm.compiled_trajectory_ik), with the same numbers bit for bit (tests).
     def _motion(
         self, p: NDArray[np.float64], region: int, outside: bool, with_cost: bool
     ) -> Motion:
+        t = np.arange(p.shape[0], dtype=np.float64) * self.dt
+        solve = self.arm.compiled_trajectory_ik()
+        if solve is not None and _prepared(p):
+            q, reachable = solve(p)
+            if reachable:
+                cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
+                return Motion(t, p, q, cost, region, outside, True, ())
         try:  # the common case: one inverse-kinematics pass
             q = self.arm.ik(p, self.arm.rest_posture)
             ok = np.ones(p.shape[0], dtype=bool)
@@ -211,7 +241,6 @@ class MotionDatabase:
             if good.size:
                 q[good] = self.arm.ik(p[good], self.arm.rest_posture, continuous=False)
             cost = float("nan")
-        t = np.arange(p.shape[0], dtype=np.float64) * self.dt
         bad = tuple(int(i) for i in np.flatnonzero(~ok))
         return Motion(t, p, q, cost, region, outside, not bad, bad)
 
@@ -234,33 +263,42 @@ class MotionDatabase:
                 reachable value).
             nearest: outside the workspace, use the nearest region (flagged) instead of
                 raising :class:`~pcaimit.errors.TargetOutsideWorkspaceError`.
-            with_cost: also compute the torque cost of Eq. 3.4 (about 1 ms).
+            with_cost: also compute the torque cost of Eq. 3.4 (about 0.5 ms).
 
         Returns:
             :class:`Motion`.
         """
         xyz = check_array(target_xyz, "target_xyz", (3,))
         q_E = _check_q_E(q_E)
-        cluster, outside = self.cluster_for(xyz, nearest=nearest)
+        cluster, outside = self._cluster_for(xyz, nearest)
         q_goal = self._q_E(cluster, xyz) if q_E is None else q_E
-        p0 = self.start if start is None else check_array(start, "start", (4,))
-        goal = np.append(xyz, q_goal)
-        basis = cluster.basis
-        if self.online.prior == "gaussian":
-            p = basis.generate(p0, goal)
-        else:
-            p = basis.generate(
-                p0,
-                goal,
-                lam=self.online.lam,
-                correction="linear",
-                n_components=min(self.online.n_components, basis.n_components),
-            )
+        d = np.zeros((4, 4))  # boundary rows [start, goal, 0, 0] (Eq. 2.5)
+        d[0] = self.start if start is None else check_array(start, "start", (4,))
+        d[1, :3], d[1, 3] = xyz, q_goal
+        p = self._trajectory(cluster, d)
         return self._motion(p, cluster.region, outside, with_cost)
 
+    def _trajectory(self, cluster: Cluster, d: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Eq. 2.10-2.12 (or the gaussian prior) of ``cluster`` for boundary rows ``d``
+        ``[start, goal, 0, 0]`` ``(4, 4)`` (overwritten), as :attr:`online` says."""
+        basis = cluster.basis
+        if self.online.prior == "gaussian":
+            return basis.generate_from_rows(d)
+        return basis.generate_from_rows(
+            d,
+            lam=self.online.lam,
+            correction="linear",
+            n_components=min(self.online.n_components, basis.n_components),
+        )
+
     def _q_E(self, cluster: Cluster, xyz: NDArray[np.float64]) -> float:
-        """The evolution's ``q_E`` rule, snapped to a reachable value."""
-        return snap_q_E(self.arm, xyz, distance_weighted_q_E(cluster.targets, xyz))
+        """The evolution's ``q_E`` rule, snapped to a reachable value, for a checked
+        target ``(3,)``."""
+        q_E = cluster.q_E_rule(xyz)
+        solve = self.arm.compiled_trajectory_ik()
+        if solve is not None and solve(np.array([[*xyz.tolist(), q_E]]))[1]:
+            return q_E  # what snap_q_E returns when it can reach [xyz, q_E]
+        return snap_q_E(self.arm, xyz, q_E)
 
     def replan(
         self,
@@ -276,7 +314,7 @@ class MotionDatabase:
         target's cluster; position and velocity stay continuous at ``t_c``."""
         xyz = check_array(new_target_xyz, "new_target_xyz", (3,))
         q_E = _check_q_E(q_E)
-        cluster, outside = self.cluster_for(xyz, nearest=nearest)
+        cluster, outside = self._cluster_for(xyz, nearest)
         q_goal = self._q_E(cluster, xyz) if q_E is None else q_E
         goal = np.append(xyz, q_goal)
         basis = cluster.basis

@@ -364,8 +364,29 @@ class MotionBasis:
         Returns:
             shape ``(n_steps, n_dims)``.
         """
-        lam_v, corr = self._ridge_settings(lam, correction, "linear")
         d = boundary_rows(start, goal, start_vel, goal_vel, self._zero)
+        return self.generate_from_rows(d, lam=lam, correction=correction, n_components=n_components)
+
+    def generate_from_rows(
+        self,
+        d: NDArray[np.float64],
+        *,
+        lam: Lam | None = None,
+        correction: Correction | None = None,
+        n_components: int | None = None,
+    ) -> NDArray[np.float64]:
+        """:meth:`generate` from boundary rows that the caller has built and checked (the
+        online path, which builds them from a validated target).
+
+        Args:
+            d: ``b`` of Eq. 2.5 as rows ``[x0, xf, v0, vf]``, a finite float64 array of
+                shape ``(4, n_dims)`` (velocities in [unit / s]); overwritten.
+            lam, correction, n_components: as in :meth:`generate`.
+
+        Returns:
+            shape ``(n_steps, n_dims)``, a new C-contiguous array.
+        """
+        lam_v, corr = self._ridge_settings(lam, correction, "linear")
         if self._conditioner is not None:
             return self._conditioner.mean_from_rows(d)
         op = self.operator(lam=lam_v, correction=corr, n_components=n_components)

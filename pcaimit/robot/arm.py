@@ -18,8 +18,9 @@ from __future__ import annotations
 import hashlib
 import threading
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -31,6 +32,7 @@ from pcaimit.bundled_data import bundled_path
 from pcaimit.errors import InvalidValueError, NameNotFoundError, ShapeError
 from pcaimit.robot.augmented_position import augmented_position
 from pcaimit.robot.bundled_arms import bundled_arm
+from pcaimit.robot.compiled_kernels import backend
 from pcaimit.robot.inverse_dynamics import joint_torques
 from pcaimit.robot.inverse_kinematics import (
     ON_AXIS_TOL,
@@ -469,6 +471,27 @@ class Arm:
         if not sol.ok.all():
             return None
         return sol.q.reshape(*p.shape[:-1], N_ARM_JOINTS)
+
+    def compiled_trajectory_ik(
+        self,
+    ) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], bool]] | None:
+        """The compiled IK of one trajectory from :attr:`rest_posture`, for a hot path that
+        builds its input itself (online generation); ``None`` when the compiled kernel is
+        not in use (numeric IK, ``PCAIMIT_KERNELS=numpy``, no numba): then use :meth:`ik`.
+
+        The callable takes ``p`` ``[x, y, z, q_E]``, a writable C-contiguous finite float64
+        array ``(n_steps, 4)`` in [m] and [rad] (``(1, 4)`` for one target), not checked,
+        and returns the joint angles ``(n_steps, 7)`` in [rad] that :meth:`ik` gives (bit
+        for bit; meaningless where unreachable) and whether every frame is reachable.
+        """
+        if not isinstance(self._ik, GeometricIK) or backend() != "numba":
+            return None
+        return self._trajectory_ik
+
+    @cached_property
+    def _trajectory_ik(self) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], bool]]:
+        assert isinstance(self._ik, GeometricIK)
+        return partial(self._ik.solve_trajectory_compiled, np.array(self._rest).reshape(1, 7))
 
     def reachable(
         self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True

@@ -8,6 +8,11 @@ kinematics to 1e-10). On a 201-step trajectory the numpy path makes some 150 sma
 operations, so it is bound by their call overhead; here each frame is a few hundred
 floating-point operations.
 
+The kernels use numpy's error model (``error_model="numpy"``): a division by zero gives inf
+or NaN instead of raising, so numba drops its zero check before every division (every
+divisor here is guarded or a non-zero length of the arm). The numbers are bit-identical and
+the IK of a 201-step trajectory 20 % faster (175 -> 140 us on a 2-core machine).
+
 This module imports numba (compiled on first use and cached on disk, ``cache=True``); the
 rest of pcaimit reaches it through :mod:`pcaimit.robot.compiled_kernels`, which decides
 whether to use it at all.
@@ -28,7 +33,7 @@ _TWO_PI = 2.0 * math.pi
 _OK, _TOO_FAR, _TOO_CLOSE, _JOINT_LIMIT = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def compose_joint_pose(
     ra: NDArray[np.float64],
     ta: NDArray[np.float64],
@@ -65,7 +70,7 @@ def compose_joint_pose(
             ra[r, m] = x0 * ri[0, m] + x1 * ri[1, m] + x2 * ri[2, m]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(q: float, lo: float, hi: float, tol: float) -> tuple[float, bool, float]:
     """Scalar ``_wrap_into``: ``(clipped, ok, representative)``."""
     w = q + _TWO_PI if q < lo - tol else q
@@ -78,7 +83,7 @@ def _wrap(q: float, lo: float, hi: float, tol: float) -> tuple[float, bool, floa
     return clipped, ok, w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _angle_about(
     k0: float,
     k1: float,
@@ -117,7 +122,7 @@ def _angle_about(
     return math.atan2(sin_t, cos_t), cos_t / norm, sin_t / norm
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rotate(
     k: NDArray[np.float64], cos_t: float, sin_t: float, v0: float, v1: float, v2: float
 ) -> tuple[float, float, float]:
@@ -133,7 +138,7 @@ def _rotate(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _shoulder(
     q3: float,
     x: float,
@@ -262,7 +267,7 @@ def _shoulder(
         feasible[branch] = all_in
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def geometric_ik(
     p: NDArray[np.float64],
     ref: NDArray[np.float64],
@@ -408,7 +413,7 @@ def geometric_ik(
     return q, code, joint, value
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def inverse_augmented_jacobian_kernel(
     q: NDArray[np.float64],
     axes: NDArray[np.float64],

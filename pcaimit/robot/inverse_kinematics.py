@@ -303,6 +303,32 @@ class GeometricIK:
             value=value.reshape(shape),
         )
 
+    def solve_trajectory_compiled(
+        self, q_ref: NDArray[np.float64], p: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], bool]:
+        """:meth:`solve` of one trajectory by the compiled kernel, for a caller that has
+        prepared its arrays (the online path): the same numbers, without the checks,
+        copies and :class:`IKSolution` of the general call.
+
+        Args:
+            q_ref: reference posture, a writable C-contiguous float64 array ``(1, 7)`` in
+                [rad] (the first frame takes the branch nearest to it, later frames the
+                continuous branch).
+            p: ``(x, y, z, q_E)``, a writable C-contiguous finite float64 array
+                ``(n_steps, 4)`` in [m] and [rad].
+
+        Returns:
+            joint angles ``(n_steps, 7)`` in [rad] (meaningless where unreachable), and
+            whether every frame is reachable within the limits.
+        """
+        module = kernels()
+        if module is None:
+            raise InvalidValueError("solve_trajectory_compiled: numba is not installed")
+        q, code, _, _ = module.geometric_ik(
+            p, q_ref, 1, p.shape[0], True, False, *self._kernel_constants
+        )
+        return q, not code.any()
+
     @cached_property
     def _straight_tol(self) -> float:
         """Below this ``|d|`` [m] the arm counts as straight (``STRAIGHT_TOL * |elbow|``)."""

@@ -22,6 +22,7 @@ from pcaimit.workspace.regions import Workspace
 __all__ = [
     "Q_E_GRID",
     "ConditionSets",
+    "DistanceWeightedQE",
     "ReachabilityModel",
     "distance_weighted_q_E",
     "find_condition_sets",
@@ -37,7 +38,7 @@ def distance_weighted_q_E(targets: NDArray[np.float64], xyz: NDArray[np.float64]
     """Elbow elevation angle of a target from the primitives around it: the
     distance-weighted (``1/d``) circular mean of their final ``q_E`` (docs/method.md). The
     evolution uses it for a condition set from its parents, online generation for a new
-    target from its cluster.
+    target from its cluster (through :class:`DistanceWeightedQE`, the same numbers).
 
     Args:
         targets: final augmented positions of the primitives, shape ``(n, 4)``.
@@ -46,12 +47,32 @@ def distance_weighted_q_E(targets: NDArray[np.float64], xyz: NDArray[np.float64]
     Returns:
         ``q_E`` in [rad]; a primitive ending at the target itself decides alone.
     """
-    d = np.linalg.norm(targets[:, :3] - xyz, axis=1)
-    if np.any(d < 1e-9):
-        return float(targets[int(np.argmin(d)), 3])
-    w = 1.0 / d
-    angles = targets[:, 3]
-    return float(np.arctan2(w @ np.sin(angles), w @ np.cos(angles)))
+    return DistanceWeightedQE(targets)(xyz)
+
+
+class DistanceWeightedQE:
+    """:func:`distance_weighted_q_E` of fixed primitives for many targets: the sines and
+    cosines of their ``q_E`` are taken once (a cluster's rule, for online generation).
+
+    Args:
+        targets: final augmented positions of the primitives, shape ``(n, 4)``, not
+            changed afterwards.
+    """
+
+    def __init__(self, targets: NDArray[np.float64]) -> None:
+        self._xyz = targets[:, :3]
+        self._angles = targets[:, 3]
+        self._sin = np.sin(self._angles)
+        self._cos = np.cos(self._angles)
+
+    def __call__(self, xyz: NDArray[np.float64]) -> float:
+        """``q_E`` in [rad] for a target ``xyz``, shape ``(3,)`` in [m]."""
+        diff = self._xyz - xyz
+        d = np.sqrt(np.add.reduce(diff * diff, axis=1))  # np.linalg.norm's own formula
+        if (d < 1e-9).any():
+            return float(self._angles[int(np.argmin(d))])
+        w = 1.0 / d
+        return float(np.arctan2(w @ self._sin, w @ self._cos))
 
 
 def nearest_on_circle(grid: NDArray[np.float64], ok: NDArray[np.bool_], q_E: float) -> float | None:

@@ -12,6 +12,7 @@ every cluster around it (docs/method.md, export).
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -104,6 +105,9 @@ class Workspace:
     _grid: NDArray[np.int64] = field(init=False, repr=False, compare=False)
     _bounds: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _membership: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _slabs: tuple[tuple[int, list[float], list[float]], ...] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         lo = check_array(self.lower, f"workspace {self.name!r}: lower", (3,))
@@ -143,6 +147,16 @@ class Workspace:
             arr.setflags(write=False)
         object.__setattr__(self, "_bounds", bounds)
         object.__setattr__(self, "_membership", member)
+        # per axis, the membership slabs of the regions' grid index along it, tolerance
+        # applied as regions_containing applies it (both bounds increase along the axis)
+        tol = MEMBERSHIP_TOLERANCE
+        grid_index = np.arange(self.n_regions).reshape(self.shape)
+        slabs = []
+        for axis in range(3):
+            along = grid_index[tuple(slice(None) if a == axis else 0 for a in range(3))]
+            lows, highs = member[along, 0, axis] - tol, member[along, 1, axis] + tol
+            slabs.append((len(along), lows.tolist(), highs.tolist()))
+        object.__setattr__(self, "_slabs", tuple(slabs))
 
     # ---------------------------------------------------------------- geometry
     @property
@@ -194,6 +208,22 @@ class Workspace:
         inside = np.all((p >= b[:, 0] - tol) & (p <= b[:, 1] + tol), axis=1)
         return tuple(int(i) for i in np.flatnonzero(inside))
 
+    def first_region(self, x: float, y: float, z: float) -> int:
+        """``regions_containing((x, y, z))[0]`` (the lowest index), ``-1`` outside, without
+        array operations (the online path's lookup): the regions are a product of one slab
+        per axis, so the lowest index is the first slab along each axis.
+
+        Args:
+            x, y, z: a point in [m], finite.
+        """
+        index = 0
+        for value, (count, lows, highs) in zip((x, y, z), self._slabs, strict=True):
+            k = bisect_left(highs, value)  # the first slab whose upper bound is >= value
+            if k == len(highs) or lows[k] > value:
+                return -1
+            index = index * count + k
+        return index
+
     def distance_to_regions(self, xyz: ArrayLike) -> NDArray[np.float64]:
         """Euclidean distance in [m] from a point to each region's closed box, ``(n_regions,)``."""
         p = check_array(xyz, "target", (3,))
@@ -215,9 +245,10 @@ class Workspace:
         Raises:
             TargetOutsideWorkspaceError: outside the workspace and ``nearest`` is False.
         """
-        found = self.regions_containing(xyz)
-        if found:
-            return RegionLookup(found[0], False)
+        p = check_array(xyz, "target", (3,))
+        found = self.first_region(*p.tolist())
+        if found >= 0:
+            return RegionLookup(found, False)
         dist = self.distance_to_regions(xyz)
         if nearest:
             return RegionLookup(int(np.argmin(dist)), True)
