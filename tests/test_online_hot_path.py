@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 from test_evolution import DT, robot_demos
 
-from pcaimit import InvalidValueError, TargetOutsideWorkspaceError
+from pcaimit import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
 from pcaimit.database import MotionDatabase, snap_q_E
-from pcaimit.database.motion_database import _prepared
 from pcaimit.robot import Arm
 from pcaimit.workspace import Workspace
 from pcaimit.workspace.condition_sets import DistanceWeightedQE, distance_weighted_q_E
@@ -119,17 +118,25 @@ def test_compiled_trajectory_ik_is_ik_bit_for_bit(arm, rng, monkeypatch):
     assert arm.compiled_trajectory_ik() is None  # the caller falls back to Arm.ik
 
 
-def test_only_prepared_trajectories_go_to_the_unchecked_kernel():
-    p = np.zeros((5, 4))
-    assert _prepared(p)
+def test_the_compiled_trajectory_ik_checks_what_it_is_given(arm, monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.delenv("PCAIMIT_KERNELS", raising=False)
+    solve = arm.compiled_trajectory_ik()
+    p = np.tile(arm.augmented(arm.rest_posture), (5, 1))
     bad = p.copy()
     bad[2, 1] = np.nan
-    assert not _prepared(bad)
-    assert not _prepared(np.asfortranarray(np.zeros((5, 4))))
-    frozen = p.copy()
+    with pytest.raises(
+        InvalidValueError, match=r"p: 1 non-finite value\(s\), first at index \(2, 1\)"
+    ):
+        solve(bad)
+    with pytest.raises(ShapeError, match=r"p: expected a float64 array \(n_steps, 4\)"):
+        solve(p[:, :3].copy())
+    with pytest.raises(ShapeError, match="float64"):
+        solve(p.astype(np.float32))
+    frozen, strided = p.copy(), np.asfortranarray(p)
     frozen.setflags(write=False)
-    assert not _prepared(frozen)
-    assert not _prepared(p.astype(np.float32))
+    for q, ok in (solve(frozen), solve(strided)):  # copied, not refused
+        assert ok and np.array_equal(q, arm.ik(p, arm.rest_posture))
 
 
 @pytest.fixture(scope="module")

@@ -38,18 +38,6 @@ from pcaimit.workspace.regions import Box, Workspace
 __all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
 
 
-def _prepared(p: NDArray[np.float64]) -> bool:
-    """``p`` is what :meth:`pcaimit.robot.Arm.compiled_trajectory_ik` takes unchecked: a
-    writable C-contiguous finite float64 array (the bases' trajectories are)."""
-    flags = p.flags
-    return (
-        p.dtype == np.float64
-        and flags.c_contiguous
-        and flags.writeable
-        and bool(np.isfinite(p).all())
-    )
-
-
 def _check_q_E(q_E: Any) -> float | None:
     """``q_E`` as a float (or ``None``: chosen from the cluster).
 
@@ -224,7 +212,7 @@ class MotionDatabase:
     ) -> Motion:
         t = np.arange(p.shape[0], dtype=np.float64) * self.dt
         solve = self.arm.compiled_trajectory_ik()
-        if solve is not None and _prepared(p):
+        if solve is not None:
             q, reachable = solve(p)
             if reachable:
                 cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")

@@ -81,9 +81,15 @@ class OffspringProblem:
             singular at some frame.
         """
         p = self.trajectory(z)
-        q = arm.ik_or_none(p, arm.rest_posture)
-        if q is None:
-            return None
+        solve = arm.compiled_trajectory_ik()  # the same numbers as ik_or_none, leaner
+        if solve is None:
+            q = arm.ik_or_none(p, arm.rest_posture)
+            if q is None:
+                return None
+        else:
+            q, reachable = solve(p)
+            if not reachable:
+                return None
         try:
             jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)
         except UnreachableTargetError:

@@ -479,10 +479,11 @@ class Arm:
         builds its input itself (online generation); ``None`` when the compiled kernel is
         not in use (numeric IK, ``PCAIMIT_KERNELS=numpy``, no numba): then use :meth:`ik`.
 
-        The callable takes ``p`` ``[x, y, z, q_E]``, a writable C-contiguous finite float64
-        array ``(n_steps, 4)`` in [m] and [rad] (``(1, 4)`` for one target), not checked,
-        and returns the joint angles ``(n_steps, 7)`` in [rad] that :meth:`ik` gives (bit
-        for bit; meaningless where unreachable) and whether every frame is reachable.
+        The callable takes ``p`` ``[x, y, z, q_E]``, a float64 array ``(n_steps, 4)`` in
+        [m] and [rad] (``(1, 4)`` for one target), and returns the joint angles
+        ``(n_steps, 7)`` in [rad] that :meth:`ik` gives (bit for bit; meaningless where
+        unreachable) and whether every frame is reachable
+        (:meth:`~pcaimit.robot.inverse_kinematics.GeometricIK.solve_trajectory_compiled`).
         """
         if not isinstance(self._ik, GeometricIK) or backend() != "numba":
             return None

@@ -30,12 +30,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from pcaimit.errors import InvalidValueError
+from pcaimit.errors import InvalidValueError, ShapeError
 from pcaimit.robot import paden_kahan as pk
 from pcaimit.robot.compiled_kernels import Backend, backend, kernels
 from pcaimit.robot.elbow_elevation import STRAIGHT_TOL, VERTICAL_TOL
 from pcaimit.robot.kinematics import ChainGeometry
 from pcaimit.robot.rotations import axis_angle_matrix
+from pcaimit.validation import check_finite
 
 __all__ = [
     "JOINT_LIMIT",
@@ -306,24 +307,31 @@ class GeometricIK:
     def solve_trajectory_compiled(
         self, q_ref: NDArray[np.float64], p: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], bool]:
-        """:meth:`solve` of one trajectory by the compiled kernel, for a caller that has
-        prepared its arrays (the online path): the same numbers, without the checks,
-        copies and :class:`IKSolution` of the general call.
+        """:meth:`solve` of one trajectory by the compiled kernel, for a hot path (online
+        generation, the evolution's objective): the same numbers, without the general
+        call's reshaping and :class:`IKSolution`.
 
         Args:
             q_ref: reference posture, a writable C-contiguous float64 array ``(1, 7)`` in
                 [rad] (the first frame takes the branch nearest to it, later frames the
-                continuous branch).
-            p: ``(x, y, z, q_E)``, a writable C-contiguous finite float64 array
-                ``(n_steps, 4)`` in [m] and [rad].
+                continuous branch); not checked.
+            p: ``(x, y, z, q_E)``, a float64 array ``(n_steps, 4)`` in [m] and [rad]
+                (copied only if it is not writable and C-contiguous).
 
         Returns:
             joint angles ``(n_steps, 7)`` in [rad] (meaningless where unreachable), and
             whether every frame is reachable within the limits.
+
+        Raises:
+            ShapeError: ``p`` is not a float64 ``(n_steps, 4)`` array.
+            InvalidValueError: NaN or inf in ``p`` (named as :meth:`Arm.ik` names it).
         """
         module = kernels()
         if module is None:
             raise InvalidValueError("solve_trajectory_compiled: numba is not installed")
+        if p.dtype != np.float64 or p.ndim != 2 or p.shape[1] != 4:
+            raise ShapeError(f"p: expected a float64 array (n_steps, 4), got {p.dtype} {p.shape}")
+        p = check_finite(_writable_c(p), "p")
         q, code, _, _ = module.geometric_ik(
             p, q_ref, 1, p.shape[0], True, False, *self._kernel_constants
         )
