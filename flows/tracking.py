@@ -14,6 +14,7 @@ machines). Look at it with::
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -44,6 +45,7 @@ __all__ = [
     "default_tracking_uri",
     "experiment_id",
     "log_comparison",
+    "open_store",
 ]
 
 
@@ -54,6 +56,23 @@ def default_tracking_uri(workdir: Path | None = None) -> str:
         return env
     base = (Path.cwd() if workdir is None else workdir).resolve()
     return f"sqlite:///{base / 'mlflow.db'}"
+
+
+#: Held while a store opens (:func:`open_store`).
+_OPENING = threading.Lock()
+
+
+def open_store(tracking_uri: str | None = None) -> None:
+    """Open the MLflow store of ``tracking_uri`` (default :func:`default_tracking_uri`): its
+    imports, schema check (the migrations when it is new) and engine, 1.8 s on a 2-core
+    machine (4 s when it is created). MLflow keeps one store per URI, so the client that
+    :meth:`RunTracker.start` makes later finds it open; ``pcaimit run`` calls this in a
+    thread while the Prefect server boots. Calls are serialised (a second call waits for
+    the first), so a new store is created once, not by two threads at a time."""
+    with _OPENING:
+        MlflowClient(tracking_uri=tracking_uri or default_tracking_uri()).search_experiments(
+            max_results=1
+        )
 
 
 def artifact_root(tracking_uri: str) -> Path | None:
@@ -126,6 +145,7 @@ class RunTracker:
         as its dataset input (:func:`demonstrations_dataset`), and, if
         ``config.system_metrics``, MLflow's system metrics (CPU, memory) every 10 s."""
         uri = tracking_uri or default_tracking_uri()
+        open_store(uri)  # at once if the command has opened it; waits if it is opening it
         client = MlflowClient(tracking_uri=uri)
         mark_stale_runs(client)  # runs of killed processes: KILLED, not RUNNING forever
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)

@@ -240,3 +240,45 @@ def test_the_requirement_check_without_mlflows_full_module_map_finds_the_same():
             assert ru._MODULES_TO_PACKAGES is full
     finally:
         ru._MODULES_TO_PACKAGES, ru._PACKAGES_TO_MODULES = built
+
+
+def test_a_store_opened_in_a_thread_while_a_run_starts_is_created_once(
+    store, tmp_path, monkeypatch
+):
+    """``pcaimit run`` opens the MLflow store in a thread while the Prefect server boots,
+    and the flow's run may start while it is still creating a new one: the two wait for
+    each other (a second creation of the same new sqlite store races its migrations)."""
+    import threading
+
+    from pcaimit_flows.tracking import open_store
+
+    errors: list[BaseException] = []
+
+    def opening() -> None:
+        try:
+            open_store(store)
+        except BaseException as exc:  # pragma: no cover - the failure this test is for
+            errors.append(exc)
+
+    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+    built = []
+    original = SqlAlchemyStore.__init__
+
+    def counted(self, db_uri, *args, **kwargs):
+        if db_uri == store:
+            built.append(threading.current_thread().name)
+        original(self, db_uri, *args, **kwargs)
+
+    monkeypatch.setattr(SqlAlchemyStore, "__init__", counted)
+    threads = [threading.Thread(target=opening) for _ in range(3)]
+    for t in threads:
+        t.start()
+    tracker = _start(store, tmp_path, sorted(TABLE.glob("*.c3d"))[:1])
+    for t in threads:
+        t.join()
+    assert not errors
+    assert len(built) == 1, built  # one store for the URI, not one per thread
+    client = MlflowClient(store)
+    assert client.get_run(tracker.run_id).info.run_name.startswith("table #1 ")
+    assert [e.name for e in client.search_experiments()] == ["pcaimit-table", "Default"]

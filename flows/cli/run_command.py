@@ -250,6 +250,17 @@ def run_command(args: argparse.Namespace) -> int:
             os.environ.pop("PREFECT_API_URL", None)
 
 
+def _open_stores(configs: list[Any]) -> None:
+    """Open the MLflow store of each tracked run (:func:`pcaimit_flows.tracking.open_store`);
+    an error here is the flow's to report, when it starts the run itself."""
+    from ..tracking import open_store
+
+    for cfg in configs:
+        if cfg.track:
+            with contextlib.suppress(Exception):
+                open_store(cfg.tracking_uri)
+
+
 def _load_kernels(configs: list[Any]) -> None:
     """Load the compiled kernels of the runs' arms
     (:func:`pcaimit.robot.load_kernels.load_kernels`); an error here is the flow's to
@@ -272,9 +283,13 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
 
     route_prefect_console_to_log()
     t_imports = time.perf_counter() - t0
-    # the compiled kernels load (1-2.5 s) while the server finishes booting
+    # the compiled kernels load (1-2.5 s) and the MLflow stores open (1.8 s) while the
+    # server finishes booting
     threading.Thread(
         target=_load_kernels, args=(configs,), name="pcaimit-load-kernels", daemon=True
+    ).start()
+    threading.Thread(
+        target=_open_stores, args=(configs,), name="pcaimit-open-mlflow", daemon=True
     ).start()
     with prefect_server(started=early) as api:
         _say(
