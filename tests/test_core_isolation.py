@@ -33,3 +33,21 @@ def test_no_source_file_mentions_an_import_of_them():
         text = path.read_text()
         for name in FORBIDDEN:
             assert f"import {name}" not in text and f"from {name}" not in text, path
+
+
+def test_the_evolution_settings_load_without_the_optimiser():
+    """``pcaimit run`` reads ``EvolutionConfig`` for its help before it launches the
+    Prefect server; ``pcaimit.evolution`` imports its other modules (and scipy.optimize,
+    1 s) on first use, and every exported name still resolves."""
+    code = (
+        "import sys\n"
+        "from pcaimit.evolution import EvolutionConfig\n"
+        "print('scipy.optimize' in sys.modules)\n"
+        "import pcaimit.evolution as e\n"
+        "print(all(getattr(e, n) is not None for n in e.__all__))\n"
+        "print('scipy.optimize' in sys.modules)\n"
+        "from pcaimit.evolution import *\n"
+        "print(sorted(e.__all__) == sorted({*e._HOME, 'EvolutionConfig'}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "True", "True"], out.stdout + out.stderr

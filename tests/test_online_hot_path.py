@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_evolution import DT, robot_demos
+import test_database
+from test_evolution import DT
 
 from pcaimit import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
-from pcaimit.database import MotionDatabase, snap_q_E
+from pcaimit.database import snap_q_E
 from pcaimit.robot import Arm
 from pcaimit.workspace import Workspace
 from pcaimit.workspace.condition_sets import DistanceWeightedQE, distance_weighted_q_E
@@ -31,6 +32,10 @@ WORKSPACES = (
 @pytest.fixture(scope="module")
 def arm():
     return Arm.default()
+
+
+#: the two-region database of tests/test_database.py (a fixture, by its name)
+database = test_database.database
 
 
 @pytest.mark.parametrize("ws", WORKSPACES, ids=lambda w: w.name)
@@ -137,16 +142,6 @@ def test_the_compiled_trajectory_ik_checks_what_it_is_given(arm, monkeypatch):
     frozen.setflags(write=False)
     for q, ok in (solve(frozen), solve(strided)):  # copied, not refused
         assert ok and np.array_equal(q, arm.ik(p, arm.rest_posture))
-
-
-@pytest.fixture(scope="module")
-def database(arm):
-    demos = robot_demos(arm, np.random.default_rng(11), n=12)
-    P = np.stack([d.p for d in demos])
-    ws = Workspace("two", (0.2, -0.2, -0.25), (0.4, -0.1, -0.25))
-    return MotionDatabase.from_primitives(
-        P, ws, start=arm.augmented(arm.rest_posture), dt=DT, arm=arm
-    )
 
 
 def _general(db, xyz, start=None, q_E=None, nearest=False):
