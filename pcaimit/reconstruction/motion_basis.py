@@ -380,7 +380,7 @@ class MotionBasis:
 
         Args:
             d: ``b`` of Eq. 2.5 as rows ``[x0, xf, v0, vf]``, a finite float64 array of
-                shape ``(4, n_dims)`` (velocities in [unit / s]); overwritten.
+                shape ``(4, n_dims)`` (velocities in [unit / s]); may be overwritten.
             lam, correction, n_components: as in :meth:`generate`.
 
         Returns:
