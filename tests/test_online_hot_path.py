@@ -14,7 +14,12 @@ import pytest
 import test_database
 from test_evolution import DT
 
-from pcaimit import InvalidValueError, ShapeError, TargetOutsideWorkspaceError
+from pcaimit import (
+    InvalidValueError,
+    ShapeError,
+    TargetOutsideWorkspaceError,
+    UnreachableTargetError,
+)
 from pcaimit.database import snap_q_E
 from pcaimit.robot import Arm
 from pcaimit.workspace import Workspace
@@ -180,7 +185,7 @@ def test_online_motions_are_the_general_path_bit_for_bit(database, arm, rng, mon
             with pytest.raises(TargetOutsideWorkspaceError):
                 database.generate(xyz, nearest=nearest, **kwargs)
             continue
-        except Exception:  # an unreachable frame: Motion reports it (tests of test_database)
+        except UnreachableTargetError:  # Motion reports such frames (tests/test_database.py)
             continue
         m = database.generate(xyz, nearest=nearest, with_cost=k % 5 == 0, **kwargs)
         assert (m.region, m.outside_workspace, m.feasible) == (region, outside, True)
