@@ -114,16 +114,17 @@ def test_compiled_trajectory_ik_is_ik_bit_for_bit(arm, rng, monkeypatch):
     assert solve is not None
     for p in _trajectories(arm, rng, 20):
         q, reachable = solve(np.array(p))
-        assert reachable
+        assert reachable.shape == (201,) and reachable.all()
         assert np.array_equal(q, arm.ik(p, arm.rest_posture))
         one = np.array(p[-1:])
-        assert solve(one)[1] and np.array_equal(
+        assert solve(one)[1].all() and np.array_equal(
             solve(one)[0], arm.ik(p[-1], arm.rest_posture)[None]
         )
     far = np.array(p)
     far[100:110, :3] *= 3.0  # beyond the reach
-    assert not solve(far)[1]
+    assert not solve(far)[1].all()
     assert not arm.reachable(far).all()
+    assert np.array_equal(solve(far)[1], arm.reachable(far))  # the same frames
     monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
     assert arm.compiled_trajectory_ik() is None  # the caller falls back to Arm.ik
 
@@ -146,7 +147,7 @@ def test_the_compiled_trajectory_ik_checks_what_it_is_given(arm, monkeypatch):
     frozen, strided = p.copy(), np.asfortranarray(p)
     frozen.setflags(write=False)
     for q, ok in (solve(frozen), solve(strided)):  # copied, not refused
-        assert ok and np.array_equal(q, arm.ik(p, arm.rest_posture))
+        assert ok.all() and np.array_equal(q, arm.ik(p, arm.rest_posture))
 
 
 def _general(db, xyz, start=None, q_E=None, nearest=False):

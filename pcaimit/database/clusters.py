@@ -64,7 +64,9 @@ def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
         xyz: target, shape ``(3,)`` in [m].
         q_E: proposed elbow elevation angle in [rad].
     """
-    if bool(arm.reachable(np.append(xyz, q_E))):
+    first = np.append(xyz, q_E)
+    solve = arm.compiled_trajectory_ik()  # one target: the lean call where it is in use
+    if bool(arm.reachable(first) if solve is None else solve(first.reshape(1, -1))[1][0]):
         return q_E
     grid = np.asarray(Q_E_GRID)
     p = np.column_stack([np.broadcast_to(xyz, (grid.size, 3)), grid])

@@ -211,26 +211,26 @@ class MotionDatabase:
         self, p: NDArray[np.float64], region: int, outside: bool, with_cost: bool
     ) -> Motion:
         t = np.arange(p.shape[0], dtype=np.float64) * self.dt
+        rest = self.arm.rest_posture
         solve = self.arm.compiled_trajectory_ik()
-        if solve is not None:
-            q, reachable = solve(p)
-            if reachable:
-                cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-                return Motion(t, p, q, cost, region, outside, True, ())
-        try:  # the common case: one inverse-kinematics pass
-            q = self.arm.ik(p, self.arm.rest_posture)
-            ok = np.ones(p.shape[0], dtype=bool)
+        if solve is not None:  # one inverse-kinematics pass, its frames' status with it
+            q, ok = solve(p)
+        else:
+            try:
+                q = self.arm.ik(p, rest)
+                ok = np.ones(p.shape[0], dtype=bool)
+            except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
+                ok = np.ones(p.shape[0], dtype=bool)
+                ok[np.asarray(exc.frames, dtype=np.intp)] = False
+        if ok.all():
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
-        except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
-            ok = np.ones(p.shape[0], dtype=bool)
-            ok[np.asarray(exc.frames, dtype=np.intp)] = False
-            q = np.full((p.shape[0], 7), np.nan)
-            good = np.flatnonzero(ok)
-            if good.size:
-                q[good] = self.arm.ik(p[good], self.arm.rest_posture, continuous=False)
-            cost = float("nan")
+            return Motion(t, p, q, cost, region, outside, True, ())
+        q = np.full((p.shape[0], 7), np.nan)
+        good = np.flatnonzero(ok)
+        if good.size:
+            q[good] = self.arm.ik(p[good], rest, continuous=False)
         bad = tuple(int(i) for i in np.flatnonzero(~ok))
-        return Motion(t, p, q, cost, region, outside, not bad, bad)
+        return Motion(t, p, q, float("nan"), region, outside, False, bad)
 
     def generate(
         self,
@@ -280,13 +280,8 @@ class MotionDatabase:
         )
 
     def _q_E(self, cluster: Cluster, xyz: NDArray[np.float64]) -> float:
-        """The evolution's ``q_E`` rule, snapped to a reachable value, for a checked
-        target ``(3,)``."""
-        q_E = cluster.q_E_rule(xyz)
-        solve = self.arm.compiled_trajectory_ik()
-        if solve is not None and solve(np.array([[*xyz.tolist(), q_E]]))[1]:
-            return q_E  # what snap_q_E returns when it can reach [xyz, q_E]
-        return snap_q_E(self.arm, xyz, q_E)
+        """The evolution's ``q_E`` rule, snapped to a reachable value."""
+        return snap_q_E(self.arm, xyz, cluster.q_E_rule(xyz))
 
     def replan(
         self,

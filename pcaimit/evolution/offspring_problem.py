@@ -88,7 +88,7 @@ class OffspringProblem:
                 return None
         else:
             q, reachable = solve(p)
-            if not reachable:
+            if not reachable.all():
                 return None
         try:
             jinv = inverse_augmented_jacobian(arm, q)  # (n_steps, 7, n_dims)

@@ -474,7 +474,7 @@ class Arm:
 
     def compiled_trajectory_ik(
         self,
-    ) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], bool]] | None:
+    ) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.bool_]]] | None:
         """The compiled IK of one trajectory from :attr:`rest_posture`, for a hot path that
         builds its input itself (online generation); ``None`` when the compiled kernel is
         not in use (numeric IK, ``PCAIMIT_KERNELS=numpy``, no numba): then use :meth:`ik`.
@@ -482,7 +482,7 @@ class Arm:
         The callable takes ``p`` ``[x, y, z, q_E]``, a float64 array ``(n_steps, 4)`` in
         [m] and [rad] (``(1, 4)`` for one target), and returns the joint angles
         ``(n_steps, 7)`` in [rad] that :meth:`ik` gives (bit for bit; meaningless where
-        unreachable) and whether every frame is reachable
+        unreachable) and which frames are reachable, ``(n_steps,)`` (:meth:`reachable`)
         (:meth:`~pcaimit.robot.inverse_kinematics.GeometricIK.solve_trajectory_compiled`).
         """
         if not isinstance(self._ik, GeometricIK) or backend() != "numba":
@@ -490,7 +490,9 @@ class Arm:
         return self._trajectory_ik
 
     @cached_property
-    def _trajectory_ik(self) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], bool]]:
+    def _trajectory_ik(
+        self,
+    ) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.bool_]]]:
         assert isinstance(self._ik, GeometricIK)
         return partial(self._ik.solve_trajectory_compiled, np.array(self._rest).reshape(1, 7))
 

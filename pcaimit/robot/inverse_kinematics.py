@@ -306,7 +306,7 @@ class GeometricIK:
 
     def solve_trajectory_compiled(
         self, q_ref: NDArray[np.float64], p: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], bool]:
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """:meth:`solve` of one trajectory by the compiled kernel, for a hot path (online
         generation, the evolution's objective): the same numbers, without the general
         call's reshaping and :class:`IKSolution`.
@@ -320,7 +320,7 @@ class GeometricIK:
 
         Returns:
             joint angles ``(n_steps, 7)`` in [rad] (meaningless where unreachable), and
-            whether every frame is reachable within the limits.
+            which frames are reachable within the limits, ``(n_steps,)`` (``IKSolution.ok``).
 
         Raises:
             ShapeError: ``p`` is not a float64 ``(n_steps, 4)`` array.
@@ -335,7 +335,7 @@ class GeometricIK:
         q, code, _, _ = module.geometric_ik(
             p, q_ref, 1, p.shape[0], True, False, *self._kernel_constants
         )
-        return q, not code.any()
+        return q, code == OK
 
     @cached_property
     def _straight_tol(self) -> float:

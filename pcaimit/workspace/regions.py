@@ -105,7 +105,7 @@ class Workspace:
     _grid: NDArray[np.int64] = field(init=False, repr=False, compare=False)
     _bounds: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _membership: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    _slabs: tuple[tuple[int, list[float], list[float]], ...] = field(
+    _slabs: tuple[tuple[list[float], list[float]], ...] = field(
         init=False, repr=False, compare=False
     )
 
@@ -155,7 +155,7 @@ class Workspace:
         for axis in range(3):
             along = grid_index[tuple(slice(None) if a == axis else 0 for a in range(3))]
             lows, highs = member[along, 0, axis] - tol, member[along, 1, axis] + tol
-            slabs.append((len(along), lows.tolist(), highs.tolist()))
+            slabs.append((lows.tolist(), highs.tolist()))
         object.__setattr__(self, "_slabs", tuple(slabs))
 
     # ---------------------------------------------------------------- geometry
@@ -217,11 +217,11 @@ class Workspace:
             x, y, z: a point in [m], finite.
         """
         index = 0
-        for value, (count, lows, highs) in zip((x, y, z), self._slabs, strict=True):
+        for value, (lows, highs) in zip((x, y, z), self._slabs, strict=True):
             k = bisect_left(highs, value)  # the first slab whose upper bound is >= value
             if k == len(highs) or lows[k] > value:
                 return -1
-            index = index * count + k
+            index = index * len(highs) + k
         return index
 
     def distance_to_regions(self, xyz: ArrayLike) -> NDArray[np.float64]:
