@@ -8,7 +8,8 @@ Eq. 3.4, a re-plan, and side by side in the same process a ProMP of ``movement_p
 conditioned on start and goal (reconstruction of ``p(t)`` only, the peer of the first row).
 The rows that run the IK (and the torque cost) are measured twice, with the numpy path
 (``PCAIMIT_KERNELS=numpy``) and with the compiled kernels (``numba``, the default),
-interleaved; each number is the median over ``--runs`` runs of the median over the targets.
+interleaved; target to joints also a third time, as the same steps in separate numpy calls
+with only the IK compiled (the hot path before ``pcaimit.database.online_kernel``); each number is the median over ``--runs`` runs of the median over the targets.
 The thesis reports 10 ms in MATLAB for one motion.
 
     python benchmarks/bench_online.py [--case table] [--repeats 300] [--runs 3]
@@ -106,6 +107,14 @@ def main() -> None:
         cluster = db.cluster_for(x).cluster
         cluster.basis.generate(db.start, np.append(x, cluster.targets[0, 3]))
 
+    def step_by_step(x) -> None:
+        # the steps of the ridge hot path as separate numpy calls with the compiled IK, as
+        # generate ran them before pcaimit.database.online_kernel did them in one call
+        cluster, outside = db._cluster_for(x, False)
+        d = np.zeros((4, 4))
+        d[0], d[1, :3], d[1, 3] = db.start, x, db._q_E(cluster, x)
+        db._motion(db._trajectory(cluster, d), cluster.region, outside, False)
+
     base = db.generate(targets[0])
     timed = {
         "target -> joint trajectory (IK)": lambda x: db.generate(x, with_cost=False),
@@ -117,6 +126,9 @@ def main() -> None:
         old = median_over_targets(fn, "numpy")
         new = median_over_targets(fn, "numba")
         rows += [(f"{name}, numpy path", old), (f"{name}, compiled", new)]
+        if name.startswith("target -> joint trajectory"):
+            steps = median_over_targets(step_by_step, "numba")
+            rows.append((f"{name}, step by step, compiled IK", steps))
     try:
         from movement_primitives.promp import ProMP
     except ImportError:

@@ -1,10 +1,13 @@
-"""The online hot path (issue 11): each shortcut gives the general path's numbers bit for bit.
+"""The online hot path (issue 11): each shortcut gives the general path's numbers.
 
 Online generation skips the array checks and copies of the general calls where its inputs
 are already checked: the region by float comparisons (``Workspace.first_region``), the
 ``q_E`` rule with the cluster's sines and cosines taken once (``DistanceWeightedQE``) and
 the compiled IK on the arrays it built (``Arm.compiled_trajectory_ik``). Each is compared
-here with the general call it replaces, exactly (``==``, not a tolerance).
+here with the general call it replaces, exactly (``==``, not a tolerance). With the ridge
+prior, the rule, the target's check, Eq. 2.10-2.12 and the IK run in one compiled call
+(:mod:`pcaimit.database.online_kernel`), compared with the general calls to rounding (it
+sums in index order, where numpy's ``@`` leaves the order to BLAS).
 """
 
 from __future__ import annotations
@@ -20,10 +23,14 @@ from pcaimit import (
     TargetOutsideWorkspaceError,
     UnreachableTargetError,
 )
-from pcaimit.database import snap_q_E
+from pcaimit.database import Cluster, MotionDatabase, OnlineSettings, snap_q_E
 from pcaimit.robot import Arm
 from pcaimit.workspace import Workspace
-from pcaimit.workspace.condition_sets import DistanceWeightedQE, distance_weighted_q_E
+from pcaimit.workspace.condition_sets import (
+    Q_E_GRID,
+    DistanceWeightedQE,
+    distance_weighted_q_E,
+)
 from pcaimit.workspace.regions import MEMBERSHIP_TOLERANCE
 
 WORKSPACES = (
@@ -167,9 +174,44 @@ def _general(db, xyz, start=None, q_E=None, nearest=False):
     return cluster.region, outside, p, db.arm.ik(p, db.arm.rest_posture)
 
 
-def test_online_motions_are_the_general_path_bit_for_bit(database, arm, rng, monkeypatch):
+class _KernelSpy:
+    """Wraps :func:`pcaimit.database.online_kernel.ridge_motion` and records its ``done``."""
+
+    def __init__(self) -> None:
+        from pcaimit.database.online_kernel import ridge_motion
+
+        self.kernel = ridge_motion
+        self.done: list[bool] = []
+
+    def __call__(self, *args):
+        out = self.kernel(*args)
+        self.done.append(bool(out[1]))
+        return out
+
+
+@pytest.fixture
+def spy(monkeypatch):
     pytest.importorskip("numba")
     monkeypatch.delenv("PCAIMIT_KERNELS", raising=False)
+    from pcaimit.database import motion_database
+
+    watch = _KernelSpy()
+    monkeypatch.setattr(motion_database, "_online_kernel", lambda: watch)
+    return watch
+
+
+def _same_motion(m, region, outside, p, q, *, with_cost=False, arm=None):
+    """The compiled motion against the general calls: equal to rounding (the kernel sums in
+    index order where numpy's ``@`` leaves the order to BLAS)."""
+    assert (m.region, m.outside_workspace, m.feasible) == (region, outside, True)
+    np.testing.assert_allclose(m.p, p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m.q, q, rtol=0, atol=1e-9)
+    assert np.array_equal(m.t, np.arange(p.shape[0]) * DT)
+    if with_cost:
+        assert m.torque_cost == pytest.approx(arm.torque_cost(q, DT), rel=1e-9)
+
+
+def test_online_motions_are_the_general_path(database, arm, rng, spy, monkeypatch):
     lo, hi = np.array(database.workspace.lower), np.array(database.workspace.upper)
     checked = 0
     for k in range(150):
@@ -189,17 +231,58 @@ def test_online_motions_are_the_general_path_bit_for_bit(database, arm, rng, mon
         except UnreachableTargetError:  # Motion reports such frames (tests/test_database.py)
             continue
         m = database.generate(xyz, nearest=nearest, with_cost=k % 5 == 0, **kwargs)
-        assert (m.region, m.outside_workspace, m.feasible) == (region, outside, True)
-        assert np.array_equal(m.p, p) and np.array_equal(m.q, q)
-        assert np.array_equal(m.t, np.arange(p.shape[0]) * DT)
-        if k % 5 == 0:
-            assert m.torque_cost == arm.torque_cost(q, DT)
+        _same_motion(m, region, outside, p, q, with_cost=k % 5 == 0, arm=arm)
         checked += 1
     assert checked > 50
+    assert len(spy.done) >= checked  # every motion went through the compiled kernel
     # and the same motions with the compiled path switched off
     monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
+    calls = len(spy.done)
     m = database.generate([0.3, -0.15, -0.25])
+    assert len(spy.done) == calls
     np.testing.assert_allclose(m.q, _general(database, [0.3, -0.15, -0.25])[3], atol=1e-10)
+
+
+def test_an_unreachable_rule_angle_is_snapped_as_snap_q_E_does(database, arm, spy):
+    """The kernel reports the rule's angle unreachable; the motion then takes the grid value
+    snap_q_E takes, as the general path does."""
+    cluster = database.clusters[0]
+    lo, hi = database.workspace.membership_bounds[cluster.region]
+    xyz = (lo + hi) / 2
+    grid = np.asarray(Q_E_GRID)
+    ok = arm.reachable(np.column_stack([np.tile(xyz, (grid.size, 1)), grid]), continuous=False)
+    assert ok.any() and not ok.all()
+    bad = float(grid[np.flatnonzero(~ok)[0]])
+    targets = cluster.targets.copy()
+    targets[:, 3] = bad  # every primitive ends with it: the rule gives it back
+    db = MotionDatabase(
+        [Cluster(cluster.region, cluster.basis, targets)],
+        database.workspace,
+        database.start,
+        DT,
+        arm,
+    )
+    assert not arm.reachable(np.append(xyz, distance_weighted_q_E(targets, xyz)))
+    region, outside, p, q = _general(db, xyz)
+    m = db.generate(xyz, with_cost=False)
+    assert spy.done == [False, True]  # rule's angle refused, then the snapped one
+    _same_motion(m, region, outside, p, q)
+    assert m.p[-1, 3] != pytest.approx(bad)
+
+
+def test_the_hot_path_stays_off_for_the_gaussian_prior(arm, spy):
+    demos = test_database.robot_demos(arm, np.random.default_rng(11), n=12)
+    ws = Workspace("two", (0.2, -0.2, -0.25), (0.4, -0.1, -0.25))
+    db = MotionDatabase.from_primitives(
+        np.stack([d.p for d in demos]),
+        ws,
+        start=arm.augmented(arm.rest_posture),
+        dt=DT,
+        arm=arm,
+        online=OnlineSettings(prior="gaussian"),
+    )
+    m = db.generate([0.3, -0.15, -0.25], with_cost=False)
+    assert m.feasible and spy.done == []
 
 
 def test_bad_targets_still_name_what_is_wrong(database):

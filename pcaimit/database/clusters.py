@@ -29,7 +29,7 @@ from pcaimit.robot.arm import Arm
 from pcaimit.workspace.condition_sets import Q_E_GRID, DistanceWeightedQE, nearest_on_circle
 from pcaimit.workspace.regions import Workspace
 
-__all__ = ["Cluster", "build_clusters", "snap_q_E"]
+__all__ = ["Cluster", "build_clusters", "snap_q_E", "snap_to_grid"]
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,19 @@ def snap_q_E(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
     solve = arm.compiled_trajectory_ik()  # one target: the lean call where it is in use
     if bool(arm.reachable(first) if solve is None else solve(first.reshape(1, -1))[1][0]):
         return q_E
+    return snap_to_grid(arm, xyz, q_E)
+
+
+def snap_to_grid(arm: Arm, xyz: NDArray[np.float64], q_E: float) -> float:
+    """The second step of :func:`snap_q_E`, for a ``q_E`` the arm does not reach: the
+    nearest (on the circle) value of the condition sets' grid that it reaches, or ``q_E``
+    if none does.
+
+    Args:
+        arm: the robot.
+        xyz: target, shape ``(3,)`` in [m].
+        q_E: the unreachable elbow elevation angle in [rad].
+    """
     grid = np.asarray(Q_E_GRID)
     p = np.column_stack([np.broadcast_to(xyz, (grid.size, 3)), grid])
     snapped = nearest_on_circle(grid, np.asarray(arm.reachable(p, continuous=False)), q_E)

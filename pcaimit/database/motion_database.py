@@ -14,8 +14,9 @@ reach are reported in the result (``feasible``, ``unreachable_frames``, NaN rows
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pcaimit import __version__
-from pcaimit.database.clusters import Cluster, build_clusters, snap_q_E
+from pcaimit.database.clusters import Cluster, build_clusters, snap_q_E, snap_to_grid
 from pcaimit.database.layout_checks import check_stored_layout
 from pcaimit.database.online_settings import OnlineSettings
 from pcaimit.database.storage import read_npz, write_npz
@@ -36,6 +37,15 @@ from pcaimit.validation import check_array
 from pcaimit.workspace.regions import Box, Workspace
 
 __all__ = ["ClusterLookup", "Motion", "MotionDatabase"]
+
+
+@cache
+def _online_kernel() -> Callable[..., Any]:
+    """:func:`pcaimit.database.online_kernel.ridge_motion` (imports numba; only called
+    where :meth:`pcaimit.robot.Arm.compiled_ik_arguments` says the kernels are in use)."""
+    from pcaimit.database.online_kernel import ridge_motion
+
+    return ridge_motion
 
 
 def _check_q_E(q_E: Any) -> float | None:
@@ -137,6 +147,8 @@ class MotionDatabase:
         self.metadata = dict(metadata or {})
         self._by_region = {c.region: c for c in self.clusters}
         self._centres = workspace.region_centres
+        self._compiled: dict[int, tuple[Any, ...]] = {}  # _kernel_inputs, by region
+        self._compiled_for = self.online  # ... for these settings
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -202,35 +214,110 @@ class MotionDatabase:
         return ClusterLookup(cluster, outside)
 
     # ---------------------------------------------------------------- online generation
-    # The hot path (0.32 ms on a 2-core machine where it took 0.73 ms before) avoids the
-    # array checks and copies of the general calls where its own inputs are already
-    # checked: the region by comparisons of floats, the q_E rule with the cluster's sines
-    # and cosines taken once, and the compiled IK on the arrays it built
-    # (Arm.compiled_trajectory_ik), with the same numbers bit for bit (tests).
+    # The hot path: with the ridge prior and the compiled IK in use, one compiled call
+    # (pcaimit.database.online_kernel) does the q_E rule, the target's reachability, Eq.
+    # 2.10-2.12 and the IK, 0.25 ms where the same steps as numpy calls took 0.5 ms on a
+    # loaded 2-core machine (benchmarks/bench_online.py); the general calls below give
+    # the same numbers to rounding (tests). Otherwise the region by comparisons of floats,
+    # the q_E rule with the cluster's sines and cosines taken once, and the compiled IK on
+    # the arrays the path built (Arm.compiled_trajectory_ik).
     def _motion(
         self, p: NDArray[np.float64], region: int, outside: bool, with_cost: bool
     ) -> Motion:
-        t = np.arange(p.shape[0], dtype=np.float64) * self.dt
-        rest = self.arm.rest_posture
         solve = self.arm.compiled_trajectory_ik()
         if solve is not None:  # one inverse-kinematics pass, its frames' status with it
             q, ok = solve(p)
         else:
             try:
-                q = self.arm.ik(p, rest)
+                q = self.arm.ik(p, self.arm.rest_posture)
                 ok = np.ones(p.shape[0], dtype=bool)
             except UnreachableTargetError as exc:  # exc.frames: the frames IK cannot reach
+                q = np.full((p.shape[0], 7), np.nan)  # _finish solves the reachable frames
                 ok = np.ones(p.shape[0], dtype=bool)
                 ok[np.asarray(exc.frames, dtype=np.intp)] = False
-        if ok.all():
+        t = np.arange(p.shape[0], dtype=np.float64) * self.dt
+        return self._finish(t, p, q, None if ok.all() else ok, region, outside, with_cost)
+
+    def _finish(
+        self,
+        t: NDArray[np.float64],
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        ok: NDArray[np.bool_] | None,
+        region: int,
+        outside: bool,
+        with_cost: bool,
+    ) -> Motion:
+        """The :class:`Motion` of ``p`` ``(n_steps, 4)`` at times ``t`` ``(n_steps,)`` [s]
+        with its IK ``q`` ``(n_steps, 7)`` and frame status ``ok`` ``(n_steps,)`` (``None``:
+        every frame reachable): the torque cost if feasible and asked for, else the
+        reachable frames solved one by one and NaN rows elsewhere."""
+        if ok is None:
             cost = self.arm.torque_cost(q, self.dt) if with_cost else float("nan")
             return Motion(t, p, q, cost, region, outside, True, ())
         q = np.full((p.shape[0], 7), np.nan)
         good = np.flatnonzero(ok)
         if good.size:
-            q[good] = self.arm.ik(p[good], rest, continuous=False)
+            q[good] = self.arm.ik(p[good], self.arm.rest_posture, continuous=False)
         bad = tuple(int(i) for i in np.flatnonzero(~ok))
         return Motion(t, p, q, float("nan"), region, outside, False, bad)
+
+    def _kernel_inputs(
+        self, cluster: Cluster
+    ) -> tuple[tuple[Any, ...], tuple[NDArray[np.float64], tuple[Any, ...]]] | None:
+        """The cluster's arrays for :func:`pcaimit.database.online_kernel.ridge_motion`
+        (made once per cluster) and the arm's IK arguments
+        (:meth:`pcaimit.robot.Arm.compiled_ik_arguments`), or ``None`` when the hot path
+        does not apply (gaussian prior, numeric IK, ``PCAIMIT_KERNELS=numpy``)."""
+        if self.online.prior == "gaussian":
+            return None
+        ik = self.arm.compiled_ik_arguments()
+        if ik is None:
+            return None
+        if self._compiled_for is not self.online:  # settings replaced: other operators
+            self._compiled, self._compiled_for = {}, self.online
+        inputs = self._compiled.get(cluster.region)
+        if inputs is None:
+            basis = cluster.basis
+            op = basis.operator(
+                lam=self.online.lam,
+                correction="linear",
+                n_components=min(self.online.n_components, basis.n_components),
+            )
+            inputs = (
+                *cluster.q_E_rule.arrays(),
+                np.array(op.raw_b_mean, order="C"),
+                np.array(op.raw_block, order="C"),
+                np.array(basis.mean, dtype=np.float64, order="C").reshape(-1),
+            )
+            self._compiled[cluster.region] = inputs
+        return inputs, ik
+
+    def _compiled_motion(
+        self,
+        inputs: tuple[tuple[Any, ...], tuple[NDArray[np.float64], tuple[Any, ...]]],
+        cluster: Cluster,
+        xyz: NDArray[np.float64],
+        start: NDArray[np.float64],
+        q_E: float | None,
+        outside: bool,
+        with_cost: bool,
+    ) -> Motion:
+        """:meth:`generate` by the compiled kernel (:meth:`_kernel_inputs` not ``None``)."""
+        ridge_motion = _online_kernel()
+        arrays, (ref, ik) = inputs
+        target, first, dt = tuple(xyz.tolist()), tuple(start.tolist()), self.dt
+        q_goal = np.nan if q_E is None else q_E
+        q_goal, done, t, p, q, code, feasible = ridge_motion(
+            target, first, q_goal, *arrays, dt, ref, ik
+        )
+        if not done:  # the rule's q_E does not reach the target: snap it (snap_q_E)
+            q_goal = snap_to_grid(self.arm, xyz, q_goal)
+            _, _, t, p, q, code, feasible = ridge_motion(
+                target, first, q_goal, *arrays, dt, ref, ik
+            )
+        ok = None if feasible else code == 0
+        return self._finish(t, p, q, ok, cluster.region, outside, with_cost)
 
     def generate(
         self,
@@ -259,9 +346,13 @@ class MotionDatabase:
         xyz = check_array(target_xyz, "target_xyz", (3,))
         q_E = _check_q_E(q_E)
         cluster, outside = self._cluster_for(xyz, nearest)
+        first = self.start if start is None else check_array(start, "start", (4,))
+        inputs = self._kernel_inputs(cluster)
+        if inputs is not None:
+            return self._compiled_motion(inputs, cluster, xyz, first, q_E, outside, with_cost)
         q_goal = self._q_E(cluster, xyz) if q_E is None else q_E
         d = np.zeros((4, 4))  # boundary rows [start, goal, 0, 0] (Eq. 2.5)
-        d[0] = self.start if start is None else check_array(start, "start", (4,))
+        d[0] = first
         d[1, :3], d[1, 3] = xyz, q_goal
         p = self._trajectory(cluster, d)
         return self._motion(p, cluster.region, outside, with_cost)

@@ -489,12 +489,29 @@ class Arm:
             return None
         return self._trajectory_ik
 
+    def compiled_ik_arguments(self) -> tuple[NDArray[np.float64], tuple[Any, ...]] | None:
+        """What a compiled caller passes to :func:`pcaimit.robot.ik_kernels.geometric_ik`
+        itself (online generation's kernel, :mod:`pcaimit.database.online_kernel`): the
+        reference posture :attr:`rest_posture` as a ``(1, 7)`` array in [rad] and the
+        arm's constants (the arguments after ``per_frame``); ``None`` when the compiled
+        kernel is not in use (as :meth:`compiled_trajectory_ik`). Read-only by contract.
+        """
+        if self.compiled_trajectory_ik() is None:
+            return None
+        assert isinstance(self._ik, GeometricIK)
+        return self._reference, self._ik.kernel_constants
+
     @cached_property
     def _trajectory_ik(
         self,
     ) -> Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.bool_]]]:
         assert isinstance(self._ik, GeometricIK)
-        return partial(self._ik.solve_trajectory_compiled, np.array(self._rest).reshape(1, 7))
+        return partial(self._ik.solve_trajectory_compiled, self._reference)
+
+    @cached_property
+    def _reference(self) -> NDArray[np.float64]:
+        """:attr:`rest_posture` as the compiled IK's writable ``(1, 7)`` reference."""
+        return np.array(self._rest).reshape(1, 7)
 
     def reachable(
         self, p: ArrayLike, q_ref: ArrayLike | None = None, *, continuous: bool = True

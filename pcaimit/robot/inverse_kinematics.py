@@ -292,7 +292,7 @@ class GeometricIK:
             n_steps,
             continuous,
             per_frame,
-            *self._kernel_constants,
+            *self.kernel_constants,
         )
         shape = (n_batch, n_steps)
         code = code.reshape(shape)
@@ -333,7 +333,7 @@ class GeometricIK:
             raise ShapeError(f"p: expected a float64 array (n_steps, 4), got {p.dtype} {p.shape}")
         p = check_finite(_writable_c(p), "p")
         q, code, _, _ = module.geometric_ik(
-            p, q_ref, 1, p.shape[0], True, False, *self._kernel_constants
+            p, q_ref, 1, p.shape[0], True, False, *self.kernel_constants
         )
         return q, code == OK
 
@@ -343,9 +343,10 @@ class GeometricIK:
         return STRAIGHT_TOL * float(np.linalg.norm(self.elbow))
 
     @cached_property
-    def _kernel_constants(self) -> tuple[Any, ...]:
-        """The arm's arguments of :func:`pcaimit.robot.ik_kernels.geometric_ik`, made once
-        (their tuple costs as much as the kernel on a single target)."""
+    def kernel_constants(self) -> tuple[Any, ...]:
+        """The arm's arguments of :func:`pcaimit.robot.ik_kernels.geometric_ik` after
+        ``per_frame``, made once (their tuple costs as much as the kernel on a single
+        target)."""
         return (
             _writable_c(self.axes),
             _writable_c(self.elbow),

@@ -65,6 +65,17 @@ class DistanceWeightedQE:
         self._sin = np.sin(self._angles)
         self._cos = np.cos(self._angles)
 
+    def arrays(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """New C-contiguous copies of what the rule uses, for a compiled caller
+        (:mod:`pcaimit.database.online_kernel`): the primitives' final positions ``(n, 3)``
+        in [m], their ``q_E`` ``(n,)`` in [rad], its sine and cosine ``(n,)``."""
+        return tuple(  # type: ignore[return-value]
+            np.array(a, dtype=np.float64, order="C")
+            for a in (self._xyz, self._angles, self._sin, self._cos)
+        )
+
     def __call__(self, xyz: NDArray[np.float64]) -> float:
         """``q_E`` in [rad] for a target ``xyz``, shape ``(3,)`` in [m]."""
         diff = self._xyz - xyz
