@@ -15,6 +15,7 @@ and ``K`` one of:
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -37,8 +38,26 @@ def correction_operator(correction: str, n_steps: int) -> NDArray[np.float64]:
         n_steps: samples of the motion, >= 4.
 
     Returns:
-        shape ``(n_steps, 4)``; columns act on ``[x0, xf, T*v0, T*vf]`` residuals.
+        shape ``(n_steps, 4)``, read-only (one array per ``(correction, n_steps)``, made
+        once: every offspring of the evolution asks for the same one); columns act on
+        ``[x0, xf, T*v0, T*vf]`` residuals.
     """
+    if correction not in CORRECTIONS:
+        raise InvalidValueError(
+            f"correction: expected one of {', '.join(CORRECTIONS)}, got {correction!r}"
+        )
+    return _operator(correction, int(n_steps))
+
+
+@lru_cache(maxsize=16)
+def _operator(correction: str, n_steps: int) -> NDArray[np.float64]:
+    K = _build(correction, n_steps)
+    K.setflags(write=False)
+    return K
+
+
+def _build(correction: str, n_steps: int) -> NDArray[np.float64]:
+    """:func:`correction_operator`, computed (``correction`` already checked)."""
     s = np.linspace(0.0, 1.0, n_steps)
     if correction == "linear":
         K = np.zeros((n_steps, 4))
@@ -57,11 +76,7 @@ def correction_operator(correction: str, n_steps: int) -> NDArray[np.float64]:
         )
         # Make L @ K = I exactly for the discrete derivative, not only in the continuum.
         return raw @ np.linalg.inv(boundary_functional(n_steps) @ raw)
-    if correction == "none":
-        return np.zeros((n_steps, 4))
-    raise InvalidValueError(
-        f"correction: expected one of {', '.join(CORRECTIONS)}, got {correction!r}"
-    )
+    return np.zeros((n_steps, 4))  # "none"
 
 
 def linear_correction(
