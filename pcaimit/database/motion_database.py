@@ -216,7 +216,7 @@ class MotionDatabase:
     # ---------------------------------------------------------------- online generation
     # The hot path: with the ridge prior and the compiled IK in use, one compiled call
     # (pcaimit.database.online_kernel) does the q_E rule, the target's reachability, Eq.
-    # 2.10-2.12 and the IK, 0.25 ms where the same steps as numpy calls took 0.5 ms on a
+    # 2.10-2.12 and the IK: 0.35 ms where the same steps as numpy calls took 0.57 ms on a
     # loaded 2-core machine (benchmarks/bench_online.py); the general calls below give
     # the same numbers to rounding (tests). Otherwise the region by comparisons of floats,
     # the q_E rule with the cluster's sines and cosines taken once, and the compiled IK on

@@ -21,8 +21,10 @@ numpy calls of a few microseconds each:
 
 The sums are taken in index order, where numpy's ``@`` hands them to BLAS: the results agree
 with the general calls to rounding (tests: 1e-12 m on ``p``, 1e-9 rad on ``q``; on the bundled
-databases they are the same bit for bit). Measured with ``benchmarks/bench_online.py``: 0.25
-against 0.48-0.53 ms per target on a loaded 2-core machine.
+databases they are the same bit for bit). Measured on a loaded 2-core machine: 0.35 ms per
+target against 0.57 ms for the same steps as separate calls with only the IK compiled
+(``benchmarks/bench_online.py``, one process); 0.29-0.37 against 0.51-0.65 ms for the
+release before, in alternating runs. The IK of the 201 frames is about 0.14-0.17 ms of it.
 
 This module imports numba; :mod:`pcaimit.database.motion_database` imports it only when the
 compiled kernels are in use (:meth:`pcaimit.robot.Arm.compiled_ik_arguments`).
