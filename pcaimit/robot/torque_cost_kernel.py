@@ -106,6 +106,20 @@ def _mxf(m: NDArray[np.float64], f: NDArray[np.float64], out: NDArray[np.float64
 
 
 @njit(cache=True, nogil=True)
+def _dot6(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64], T: int) -> None:
+    """``out[t] = a[:, t] . b[:, t]`` (six terms, summed in order); ``a``, ``b`` ``(6, T)``."""
+    for t in range(T):
+        out[t] = (
+            a[0, t] * b[0, t]
+            + a[1, t] * b[1, t]
+            + a[2, t] * b[2, t]
+            + a[3, t] * b[3, t]
+            + a[4, t] * b[4, t]
+            + a[5, t] * b[5, t]
+        )
+
+
+@njit(cache=True, nogil=True)
 def _inertia(
     mass: float,
     c: NDArray[np.float64],
@@ -191,6 +205,7 @@ def rnea_adjoint(
     sF = np.zeros((6, T))
     acc = np.empty((6, T))
     gt = np.empty(T)
+    dots = np.empty(T)
     # kinematics: joint axes and body inertias in world coordinates, the chain's pose
     # (ra row-major 3 x 3, ta) accumulated joint by joint for every sample
     for t in range(T):
@@ -309,15 +324,9 @@ def rnea_adjoint(
             for k in range(6):
                 for t in range(T):
                     Fi[k, t] += F[i + 1, k, t]
+        _dot6(Si, Fi, dots, T)
         for t in range(T):
-            tau[t, i] = (
-                Si[0, t] * Fi[0, t]
-                + Si[1, t] * Fi[1, t]
-                + Si[2, t] * Fi[2, t]
-                + Si[3, t] * Fi[3, t]
-                + Si[4, t] * Fi[4, t]
-                + Si[5, t] * Fi[5, t]
-            ) + armature[i] * a[t, i]
+            tau[t, i] = dots[t] + armature[i] * a[t, i]
     if not adjoint:
         return tau, gq, gv, ga
     # adjoint: Fb_k = sum_{i <= k} g_i s_i, then the suffix sums over the bodies j, descending
@@ -358,28 +367,16 @@ def rnea_adjoint(
                 sY[k, t] += w1[k, t]
                 sVY[k, t] += w2[k, t]
         arm_j = armature[j]
+        _dot6(s, sY, dots, T)
         for t in range(T):
-            ga[t, j] = (
-                s[0, t] * sY[0, t]
-                + s[1, t] * sY[1, t]
-                + s[2, t] * sY[2, t]
-                + s[3, t] * sY[3, t]
-                + s[4, t] * sY[4, t]
-                + s[5, t] * sY[5, t]
-            ) + arm_j * weights[t] * tau[t, j]
+            ga[t, j] = dots[t] + arm_j * weights[t] * tau[t, j]
         _mxf(Vj, sY, w1, T)
         for k in range(6):
             for t in range(T):
                 acc[k, t] = sVY[k, t] - 2.0 * w1[k, t] - sZI[k, t]
+        _dot6(s, acc, dots, T)
         for t in range(T):
-            gv[t, j] = (
-                s[0, t] * acc[0, t]
-                + s[1, t] * acc[1, t]
-                + s[2, t] * acc[2, t]
-                + s[3, t] * acc[3, t]
-                + s[4, t] * acc[4, t]
-                + s[5, t] * acc[5, t]
-            )
+            gv[t, j] = dots[t]
         _mxf(Aj, sY, w2, T)
         for k in range(6):
             for t in range(T):
@@ -389,15 +386,9 @@ def rnea_adjoint(
         for k in range(6):
             for t in range(T):
                 acc[k, t] = sP[k, t] - w2[k, t] - w3[k, t] + w1[k, t] + sF[k, t]
+        _dot6(s, acc, dots, T)
         for t in range(T):
-            gq[t, j] = (
-                s[0, t] * acc[0, t]
-                + s[1, t] * acc[1, t]
-                + s[2, t] * acc[2, t]
-                + s[3, t] * acc[3, t]
-                + s[4, t] * acc[4, t]
-                + s[5, t] * acc[5, t]
-            )
+            gq[t, j] = dots[t]
         _mxf(s, F[j], w1, T)
         for t in range(T):
             gt[t] = weights[t] * tau[t, j]
