@@ -6,6 +6,7 @@ internal functions do not re-check.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -75,9 +76,17 @@ def check_array(
     return arr
 
 
+#: Float arrays up to this size are checked value by value: for a target or a start row
+#: (3 or 4 values) that takes 1 us where ``np.isfinite(arr).all()`` takes 6 us.
+_FEW = 16
+
+
 def check_finite(arr: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     """Raise :class:`InvalidValueError` naming the first non-finite entry of ``arr``."""
-    if np.isfinite(arr).all():
+    if arr.size <= _FEW and arr.dtype.kind == "f":
+        if all(map(math.isfinite, arr.ravel().tolist())):
+            return arr
+    elif np.isfinite(arr).all():
         return arr
     bad = ~np.isfinite(arr)
     index = tuple(int(i) for i in np.argwhere(bad)[0])

@@ -61,6 +61,23 @@ def test_nan_and_inf_are_located(rng):
         MotionBasis.fit(Y, dt=DT)
 
 
+@pytest.mark.parametrize("size", [1, 3, 4, 16, 17])  # value by value up to 16, then numpy
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_value_is_found_at_every_place(size, bad):
+    from pcaimit.validation import check_array
+
+    for dtype in (np.float64, np.float32):
+        ok = np.arange(size, dtype=dtype)
+        assert check_array(ok, "x", (size,)) is not None
+        for i in range(size):
+            x = ok.copy()
+            x[i] = bad
+            with pytest.raises(
+                InvalidValueError, match=rf"x: 1 non-finite value\(s\), first at index \({i},\)"
+            ):
+                check_array(x, "x", (size,))
+
+
 def test_wrong_shapes(rng, basis):
     with pytest.raises(ShapeError, match=r"expected shape \(n_demos, n_steps, n_dims\)"):
         MotionBasis.fit(np.zeros((5, 20)), dt=DT)

@@ -30,9 +30,11 @@ the three products against Pinocchio's ``rnea`` and ``computeRNEADerivatives`` t
 Layout: the samples are independent, the recursions run along the chain. So the kernel
 keeps every spatial quantity of every body for all samples at once, ``X[body, component,
 sample]``, and runs each step of the recursion as a loop over the samples, innermost and
-contiguous: LLVM compiles those loops to 4-wide vector instructions. The floating-point
+contiguous, which LLVM can compile to 4-wide vector instructions (AVX2). The floating-point
 operations of each sample are those of the sample-by-sample form this replaced, in the same
 order, so the numbers are the same bit for bit (the evolution's databases did not change);
+the joint's pose is :func:`pcaimit.robot.ik_kernels.compose_joint_pose` written out per
+sample, and must stay the same formula in the same order;
 the torque cost and its gradient of a 201-step trajectory take 0.75-0.80 of the time they
 took (0.39-0.75 against 0.52-0.93 ms, interleaved in one process on a loaded 2-core
 machine, three runs).
