@@ -49,7 +49,7 @@ def correction_operator(correction: str, n_steps: int) -> NDArray[np.float64]:
     return _operator(correction, int(n_steps))
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=256)  # every segment length of a re-plan of a 201-step motion
 def _operator(correction: str, n_steps: int) -> NDArray[np.float64]:
     K = _build(correction, n_steps)
     K.setflags(write=False)

@@ -77,7 +77,6 @@ class SegmentGains:
     b_mean: NDArray[np.float64]
     n_used: int
     correction: str
-    _corrections: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
     _operators: dict[int, NDArray[np.float64]] = field(default_factory=dict, repr=False)
     _raw: dict[int, SegmentLayout] = field(default_factory=dict, repr=False)
 
@@ -113,15 +112,6 @@ class SegmentGains:
             arr.setflags(write=False)
         return cls(gain=G, b_mean=b_mean, n_used=n_used, correction=correction)
 
-    def correction_for(self, n_seg: int) -> NDArray[np.float64]:
-        """The correction operator ``K`` of a segment of ``n_seg`` samples (cached)."""
-        K = self._corrections.get(n_seg)
-        if K is None:
-            K = correction_operator(self.correction, n_seg)
-            K.setflags(write=False)
-            self._corrections[n_seg] = K
-        return K
-
     def operator_for(self, c: int, components: NDArray[np.float64]) -> NDArray[np.float64]:
         """The affine map ``A_c`` of the segment from ``c`` (cached per ``c``).
 
@@ -138,7 +128,8 @@ class SegmentGains:
             basis = np.swapaxes(components[:, :m, c:], 1, 2)  # (n_dims, n_seg, m)
             A = basis @ G[:, :m, :] + G[:, m : m + 1, :]
             if self.correction != "none":
-                A = A + self.correction_for(basis.shape[1]) @ G[:, m + 1 :, :]
+                K = correction_operator(self.correction, basis.shape[1])  # cached, read-only
+                A = A + K @ G[:, m + 1 :, :]
             A.setflags(write=False)
             self._operators[c] = A
         return A
