@@ -11,7 +11,7 @@ of the gain out);
 and, in the same process, one motion of a DMP and a ProMP from ``movement_primitives``
 (when installed) on the same 201-step x 4-dim data, ProMP's conditioning with its mean
 and with its variance. OpenBLAS runs on one thread (the problems are tiny; see
-``pcaimit.comparison.threads``).
+``pcaimit.blas_threads``).
 
     python benchmarks/bench_reconstruction.py [--repeats 200]
 """
@@ -64,7 +64,7 @@ def main() -> None:
     load_start = os.getloadavg()
     import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
-    from pcaimit.comparison.threads import limit_blas_threads
+    from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)
     rng = np.random.default_rng(0)

@@ -384,7 +384,7 @@ def main() -> None:
     args = parser.parse_args()
     import scipy.linalg  # noqa: F401
 
-    from pcaimit.comparison.threads import limit_blas_threads
+    from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)
     cache(args.cache_dir)

@@ -55,7 +55,7 @@ def loo_rmse(name: str, protocol: str, variant: str) -> float:
 def main() -> None:
     import scipy.linalg  # noqa: F401
 
-    from pcaimit.comparison.threads import limit_blas_threads
+    from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)
     variants = ["fixed", "loo-best", "loo-weighted", "loo-weighted, no short-range term"]

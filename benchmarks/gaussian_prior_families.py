@@ -122,7 +122,7 @@ def main() -> None:
     args = parser.parse_args()
     import scipy.linalg  # noqa: F401
 
-    from pcaimit.comparison.threads import limit_blas_threads
+    from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)
     table = pd.read_csv(args.per_shape_csv, index_col=0)

@@ -32,6 +32,7 @@ from typing import Any
 from prefect import task, unmapped
 from prefect.futures import as_completed
 
+from pcaimit.blas_threads import limit_worker_blas_threads
 from pcaimit.case_study import (
     CaseOutputs,
     CaseSetup,
@@ -108,7 +109,10 @@ def offspring_task(
     part: tuple[int, int],
 ) -> tuple[OffspringResult, ...]:
     """A batch of offspring (Eq. 3.2-3.6), ``part = (k, n)``: the ``k``-th of ``n`` batches
-    of a generation; ``work`` is the library's ``make_offspring``."""
+    of a generation; ``work`` is the library's ``make_offspring``. In a worker process
+    (the processes runner, Dask) BLAS runs on one thread (``limit_worker_blas_threads``;
+    in the flow's own process the library's ``evolve`` limits it)."""
+    limit_worker_blas_threads()
     return tuple(work(item) for item in items)
 
 

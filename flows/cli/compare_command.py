@@ -42,8 +42,8 @@ def compare_command(args: argparse.Namespace) -> int:
     """Run :func:`pcaimit.comparison.run.run_comparison`, print the summary, log it."""
     import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
+    from pcaimit.blas_threads import limit_blas_threads
     from pcaimit.comparison.run import run_comparison
-    from pcaimit.comparison.threads import limit_blas_threads
 
     limit_blas_threads(1)
     result = run_comparison(args.out, args.shapes, protocols=args.protocols, quick=args.quick)

@@ -19,6 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from pcaimit.atomic_write import atomic_write_bytes, staged_directory
+from pcaimit.blas_threads import limit_worker_blas_threads
 from pcaimit.case_study.chapter4 import chapter4_table
 from pcaimit.case_study.outputs import write_case_outputs
 from pcaimit.case_study.steps import run_case
@@ -72,7 +73,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)
         if args.workers > 1:
-            with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            with ProcessPoolExecutor(
+                max_workers=args.workers, initializer=limit_worker_blas_threads
+            ) as pool:
                 res = run_case(
                     case,
                     arm=arm,

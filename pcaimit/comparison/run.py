@@ -23,7 +23,7 @@ Far targets (Fig. 2.4) are run on the figure shapes only (``Sshape``, ``WShape``
 positions protocol. ``quick`` (for tests and smoke runs) uses 100 time steps, two
 held-out demonstrations, two far targets, smaller peer models and 3 timed calls.
 OpenBLAS runs on one thread unless ``--blas-threads`` says otherwise
-(:mod:`pcaimit.comparison.threads`).
+(:mod:`pcaimit.blas_threads`).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from pcaimit.atomic_write import write_atomic
+from pcaimit.blas_threads import limit_blas_threads
 from pcaimit.comparison.experiment import FAR_TARGETS, PROTOCOLS, Protocol, ShapeRun, run_shape
 from pcaimit.comparison.figures import figure_methods, figure_reconstruction
 from pcaimit.comparison.figures_prior import figure_uncertainty, figure_via_points
@@ -57,7 +58,6 @@ from pcaimit.comparison.table import (
     per_shape_rmse,
     summary_frame,
 )
-from pcaimit.comparison.threads import limit_blas_threads
 from pcaimit.reconstruction.prior_selection import SelectOn
 
 __all__ = [

@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from pcaimit.blas_threads import blas_threads
 from pcaimit.errors import InvalidValueError
 from pcaimit.evolution.config import EvolutionConfig
 from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_offspring
@@ -389,6 +390,12 @@ def evolve(
     (its accepted offspring are improvements) and the loop stops. It also stops when a
     generation changes nothing, and after ``config.max_generations``.
 
+    The generations run with numpy's and scipy's BLAS on one thread
+    (:func:`pcaimit.blas_threads.blas_threads`; the problems are tiny, and a second BLAS
+    thread only takes a core from the other worker); the threads there were are restored
+    at the end. Worker processes limit their own
+    (:func:`~pcaimit.blas_threads.limit_worker_blas_threads`).
+
     Args:
         demonstrations: the demonstrations as primitives (generation 0).
         condition_sets: all condition sets of the workspace (reachable ones get slots).
@@ -407,18 +414,19 @@ def evolve(
     population = Population(demonstrations, (None,) * condition_sets.n_reachable, 0)
     reports: list[GenerationReport] = []
     history = [population]
-    while True:
-        new, report = evolve_generation(
-            population, condition_sets, config, arm, start=start, dt=dt, map_fn=map_fn
-        )
-        if report.accepted > 0:  # a generation that changed nothing is not kept
-            population = new
-            history.append(population)
-        reports.append(report)
-        if on_generation is not None:
-            on_generation(report, population)
-        stop = termination_reason(reports, config)
-        if stop is not None:
-            break
+    with blas_threads(1):  # tiny problems: a second BLAS thread only takes a core
+        while True:
+            new, report = evolve_generation(
+                population, condition_sets, config, arm, start=start, dt=dt, map_fn=map_fn
+            )
+            if report.accepted > 0:  # a generation that changed nothing is not kept
+                population = new
+                history.append(population)
+            reports.append(report)
+            if on_generation is not None:
+                on_generation(report, population)
+            stop = termination_reason(reports, config)
+            if stop is not None:
+                break
     kept = tuple(r for r in reports if r.accepted > 0)
     return EvolutionResult(population, kept, stop, tuple(history))

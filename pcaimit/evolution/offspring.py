@@ -38,7 +38,11 @@ from scipy.optimize import minimize
 
 from pcaimit.errors import InvalidValueError, PcaimitError
 from pcaimit.evolution.config import EvolutionConfig
-from pcaimit.evolution.offspring_problem import OffspringProblem, OffspringTask
+from pcaimit.evolution.offspring_problem import (
+    OffspringProblem,
+    OffspringTask,
+    _offspring_kernels,
+)
 from pcaimit.evolution.population import Primitive
 from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import peak_mean_speed, wrist_speed
@@ -49,6 +53,7 @@ from pcaimit.reconstruction.operators import boundary_matrix
 from pcaimit.reconstruction.pca_basis import pca_per_dimension
 from pcaimit.reconstruction.ridge_regression import ridge_gain
 from pcaimit.robot.arm import Arm
+from pcaimit.robot.compiled_kernels import backend
 
 __all__ = [
     "OffspringProblem",
@@ -146,7 +151,10 @@ def offspring_problem(
 
 
 def _peak_mean(p: NDArray[np.float64], dt: float) -> float:
-    """Peak / mean wrist speed of ``p`` (n_steps, 4) (:mod:`pcaimit.human_likeness`)."""
+    """Peak / mean wrist speed of ``p`` (n_steps, 4) (:mod:`pcaimit.human_likeness`; with the
+    compiled kernels in use, its compiled twin, the same bits)."""
+    if backend() == "numba":
+        return float(_offspring_kernels().peak_mean_wrist_speed(p, dt))
     return peak_mean_speed(wrist_speed(p, dt))
 
 
@@ -154,8 +162,8 @@ def _peak_mean_limit(task: OffspringTask, config: EvolutionConfig, dt: float) ->
     """``config.peak_mean_tolerance`` times the parents' median peak / mean speed, or None."""
     if config.peak_mean_tolerance is None:
         return None
-    v = wrist_speed(task.parents, dt)
-    return config.peak_mean_tolerance * float(np.median([peak_mean_speed(x) for x in v]))
+    ratios = [_peak_mean(x, dt) for x in np.asarray(task.parents, dtype=np.float64)]
+    return config.peak_mean_tolerance * float(np.median(ratios))
 
 
 def make_offspring(

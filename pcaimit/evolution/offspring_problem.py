@@ -10,6 +10,8 @@ other); :class:`OffspringProblem` is Eq. 3.5 in normalised coefficients, built b
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +21,18 @@ from pcaimit.robot.arm import Arm
 from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
 
 __all__ = ["OffspringProblem", "OffspringTask"]
+
+#: ``(f, df/dz, p, q)`` of :meth:`OffspringProblem.cost_and_gradient`.
+_Evaluation = tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+@cache
+def _offspring_kernels() -> ModuleType:
+    """:mod:`pcaimit.evolution.offspring_kernels` (imports numba; only called where
+    :meth:`pcaimit.robot.Arm.compiled_objective_arguments` says the kernels are in use)."""
+    from pcaimit.evolution import offspring_kernels
+
+    return offspring_kernels
 
 
 @dataclass(frozen=True)
@@ -72,14 +86,26 @@ class OffspringProblem:
         return self.p_base + np.einsum("kti,ki->tk", self.B, gamma)
 
     def cost_and_gradient(
-        self, z: NDArray[np.float64], arm: Arm, dt: float
-    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
+        self, z: NDArray[np.float64], arm: Arm, dt: float, *, fused: bool = True
+    ) -> _Evaluation | None:
         """Torque cost (Eq. 3.4) of ``p(z)`` and its gradient ``df/dz``.
+
+        Args:
+            z: normalised coefficients, shape ``(n_dims * m,)``.
+            arm: the robot.
+            dt: sampling period in [s].
+            fused: with the compiled kernels in use, evaluate in one compiled call
+                (:mod:`pcaimit.evolution.offspring_kernels`, the same numbers); ``False``
+                takes the steps one by one (the reference the kernel is tested against).
 
         Returns:
             ``(f, df/dz (n_dims * m,), p, q)``, or ``None`` when IK fails or the arm is
             singular at some frame.
         """
+        if fused and self.B.flags.c_contiguous:
+            applies, out = self._fused(z, arm, dt)
+            if applies:
+                return out
         p = self.trajectory(z)
         solve = arm.compiled_trajectory_ik()  # the same numbers as ik_or_none, leaner
         if solve is None:
@@ -98,3 +124,28 @@ class OffspringProblem:
         df_dp = np.einsum("tj,tjk->tk", tc.gradient, jinv)  # (n_steps, n_dims)
         df_dgamma = np.einsum("tk,kti->ki", df_dp, self.B)
         return tc.value, (df_dgamma * self.sigma).reshape(-1), p, q
+
+    def _fused(
+        self, z: NDArray[np.float64], arm: Arm, dt: float
+    ) -> tuple[bool, _Evaluation | None]:
+        """:meth:`cost_and_gradient` in one compiled call: ``(True, its result)``, or
+        ``(False, None)`` where the call does not apply (a step is not compiled for this
+        arm, or a case the separate steps handle and name: see ``offspring_kernels``)."""
+        arguments = arm.compiled_objective_arguments()
+        if arguments is None:
+            return False, None
+        kernel = _offspring_kernels()
+        status, f, grad, p, q = kernel.offspring_cost_gradient(
+            np.ascontiguousarray(z, dtype=np.float64),
+            self.gamma0,
+            self.sigma,
+            self.B,
+            self.p_base,
+            float(dt),
+            *arguments,
+        )
+        if status == kernel.FEASIBLE:
+            return True, (f, grad, p, q)
+        if status == kernel.UNREACHABLE:
+            return True, None
+        return False, None  # IRREGULAR or NOT_FINITE

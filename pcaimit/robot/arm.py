@@ -501,6 +501,50 @@ class Arm:
         assert isinstance(self._ik, GeometricIK)
         return self._reference, self._ik.kernel_constants
 
+    def compiled_objective_arguments(
+        self,
+    ) -> tuple[NDArray[np.float64], tuple[Any, ...], tuple[Any, ...], tuple[Any, ...]] | None:
+        """What the compiled objective of the evolution
+        (:func:`pcaimit.evolution.offspring_kernels.offspring_cost_gradient`) passes to the
+        compiled IK, inverse augmented Jacobian and torque cost: the reference posture and
+        IK constants (:meth:`compiled_ik_arguments`), the arguments of
+        :func:`pcaimit.robot.ik_kernels.inverse_augmented_jacobian_kernel` after ``q``, and
+        those of :func:`pcaimit.robot.torque_cost_kernel.cost_gradient` after
+        ``(q, dt, weights)``. ``None`` when a step is not compiled: the compiled kernels are
+        not in use (numeric IK, ``PCAIMIT_KERNELS=numpy``, no numba), the shoulder is
+        carried by a joint, or the joints are not one serial chain. Read-only by contract.
+        """
+        arguments = self._objective_arguments
+        if arguments is None or backend() != "numba":
+            return None
+        return arguments
+
+    @cached_property
+    def _objective_arguments(
+        self,
+    ) -> tuple[NDArray[np.float64], tuple[Any, ...], tuple[Any, ...], tuple[Any, ...]] | None:
+        geo, dyn = self._geometry, self._dynamics
+        if not isinstance(self._ik, GeometricIK) or dyn is None or geo.parents["shoulder"] >= 0:
+            return None
+        jacobian = (
+            geo.axes,
+            geo.origins,
+            geo.points["elbow"],
+            geo.points["wrist"],
+            geo.parents["elbow"],
+            geo.parents["wrist"],
+        )
+        dynamics = (
+            dyn.axes,
+            dyn.origins,
+            dyn.mass,
+            dyn.com,
+            dyn.inertia,
+            dyn.gravity,
+            dyn.armature,
+        )
+        return self._reference, self._ik.kernel_constants, jacobian, dynamics
+
     @cached_property
     def _trajectory_ik(
         self,

@@ -48,12 +48,13 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["cost_gradient", "rnea_adjoint", "trajectory_derivatives"]
+__all__ = ["cost_gradient", "rnea_adjoint", "time_derivative", "trajectory_derivatives"]
 
 
 @njit(cache=True)
-def _gradient(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-    """``numpy.gradient(y, dt, axis=0, edge_order=2)``, the same operations (bit for bit)."""
+def time_derivative(y: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """``numpy.gradient(y, dt, axis=0, edge_order=2)`` of ``y`` ``(n_steps, k)``, the same
+    operations (bit for bit; :func:`pcaimit.derivative.derivative`)."""
     n, k = y.shape
     out = np.empty((n, k))
     two_dt = 2.0 * dt
@@ -74,8 +75,8 @@ def trajectory_derivatives(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Velocities and accelerations of ``q`` (n_steps, n) as
     :func:`pcaimit.robot.inverse_dynamics.trajectory_derivatives` computes them."""
-    v = _gradient(q, dt)
-    return v, _gradient(v, dt)
+    v = time_derivative(q, dt)
+    return v, time_derivative(v, dt)
 
 
 @njit(cache=True, nogil=True)
