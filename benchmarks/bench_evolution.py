@@ -3,12 +3,15 @@
 Part 1, one objective evaluation (``OffspringProblem.cost_and_gradient``: Eq. 3.4 and its
 exact gradient at the start of the first generation's offspring of the case), split into
 its parts: ``p(z)``, the IK, the inverse augmented Jacobian, the torque cost with its RNEA
-gradient, the chain rule. Median over offspring and repeats, both implementations
+gradient; the whole evaluation with the steps one by one (``fused=False``) and in one
+compiled call (the default with numba, :mod:`pcaimit.evolution.offspring_kernels`); the
+peak/mean wrist-speed guard. Median over offspring and repeats, both implementations
 (``PCAIMIT_KERNELS=numpy`` / ``numba``) interleaved in one process.
 
 Part 2, the library evolution of the case (``pcaimit.case_study.evolve_case``, as
 ``python -m pcaimit.case_study`` runs it), wall time per implementation, ``--runs``
-alternating runs each; with ``--workers 2`` through a process pool. Also checks that the
+alternating runs each; with ``--workers 2`` through a process pool (one BLAS thread per
+worker, as the command line's). Also checks that the
 two implementations give the same final population (costs to 1e-9 relative) or says how
 they differ.
 
@@ -27,11 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from pcaimit.blas_threads import limit_worker_blas_threads
 from pcaimit.case_study import bundled_demo_folder
 from pcaimit.case_study.steps import evolve_case, set_up_case
 from pcaimit.errors import UnreachableTargetError
 from pcaimit.evolution import EvolutionConfig, Population, offspring_tasks
-from pcaimit.evolution.offspring import offspring_problem
+from pcaimit.evolution.offspring import _peak_mean, offspring_problem
 from pcaimit.retargeting import retarget_folder
 from pcaimit.robot import Arm
 from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
@@ -77,9 +81,13 @@ def objective_table(setup: Any, config: EvolutionConfig, arm: Arm, repeats: int)
                 "IK (Appendix B)": lambda p=p: arm.ik(p, arm.rest_posture),
                 "inverse augmented Jacobian": lambda q=q: inverse_augmented_jacobian(arm, q),
                 "torque cost + RNEA gradient": lambda q=q: arm.torque_cost_gradient(q, dt),
+                "whole objective, steps one by one": lambda problem=problem, z=z: (
+                    problem.cost_and_gradient(z, arm, dt, fused=False)
+                ),
                 "whole objective (cost_and_gradient)": lambda problem=problem, z=z: (
                     problem.cost_and_gradient(z, arm, dt)
                 ),
+                "peak/mean wrist speed guard": lambda p=p: _peak_mean(p, dt),
             }
             for name, fn in parts.items():
                 rows.setdefault(name, {}).setdefault(impl, []).append(_median_ms(fn, repeats))
@@ -101,7 +109,9 @@ def evolution_table(setup: Any, config: EvolutionConfig, arm: Arm, workers: int,
             os.environ["PCAIMIT_KERNELS"] = impl  # inherited by the pool's processes
             t0 = time.perf_counter()
             if workers > 1:
-                with ProcessPoolExecutor(max_workers=workers) as pool:
+                with ProcessPoolExecutor(
+                    max_workers=workers, initializer=limit_worker_blas_threads
+                ) as pool:
                     res = evolve_case(setup, config, arm, map_fn=pool.map)
             else:
                 res = evolve_case(setup, config, arm)
