@@ -526,14 +526,7 @@ class Arm:
         geo, dyn = self._geometry, self._dynamics
         if not isinstance(self._ik, GeometricIK) or dyn is None or geo.parents["shoulder"] >= 0:
             return None
-        jacobian = (
-            geo.axes,
-            geo.origins,
-            geo.points["elbow"],
-            geo.points["wrist"],
-            geo.parents["elbow"],
-            geo.parents["wrist"],
-        )
+        jacobian = geo.jacobian_kernel_arguments()
         dynamics = (
             dyn.axes,
             dyn.origins,

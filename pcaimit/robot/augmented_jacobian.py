@@ -127,13 +127,7 @@ def inverse_augmented_jacobian(
     module = kernels() if (implementation or backend()) == "numba" else None
     if module is not None and geo.parents["shoulder"] < 0 and q.ndim == 2:
         jinv, ratio, regular = module.inverse_augmented_jacobian_kernel(
-            np.array(q, dtype=np.float64, order="C"),
-            geo.axes,
-            geo.origins,
-            geo.points["elbow"],
-            geo.points["wrist"],
-            geo.parents["elbow"],
-            geo.parents["wrist"],
+            np.array(q, dtype=np.float64, order="C"), *geo.jacobian_kernel_arguments()
         )
         if regular:
             _check_singular(ratio)

@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -96,6 +97,20 @@ class ChainGeometry:
             origins=_read_only(origins),
             points=MappingProxyType(points),
             parents=MappingProxyType(parents),
+        )
+
+    def jacobian_kernel_arguments(self) -> tuple[Any, ...]:
+        """The arguments of :func:`pcaimit.robot.ik_kernels.inverse_augmented_jacobian_kernel`
+        after ``q``: the axes and origins ``(7, 3)``, the elbow and wrist at ``q = 0``
+        ``(3,)`` in [m] and the joints that carry them."""
+        points, parents = self.points, self.parents
+        return (
+            self.axes,
+            self.origins,
+            points["elbow"],
+            points["wrist"],
+            parents["elbow"],
+            parents["wrist"],
         )
 
     def pose(self, q: NDArray[np.float64], n_joints: int = 7) -> ChainPose:
