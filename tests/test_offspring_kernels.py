@@ -19,7 +19,7 @@ import pytest
 from test_evolution import DT, setup  # noqa: F401  (the fixture, by its name)
 from threadpoolctl import threadpool_info
 
-from pcaimit import InvalidValueError
+from pcaimit import InvalidValueError, ShapeError
 from pcaimit.blas_threads import blas_threads, limit_worker_blas_threads
 from pcaimit.evolution import (
     EvolutionConfig,
@@ -208,6 +208,14 @@ def test_a_nan_coefficient_is_named_as_the_separate_steps_name_it(setup):  # noq
         problems[0].cost_and_gradient(z, arm, DT, fused=False)
     with pytest.raises(InvalidValueError, match="p"):
         problems[0].cost_and_gradient(z, arm, DT)
+
+
+def test_a_coefficient_vector_of_the_wrong_size_is_named(setup):  # noqa: F811
+    arm, problems = _problems(setup, CONFIGS["default"])
+    z = np.zeros(problems[0].free.size + 1)
+    for fused in (False, True):
+        with pytest.raises(ShapeError, match=rf"z: expected shape \({z.size - 1},\)"):
+            problems[0].cost_and_gradient(z, arm, DT, fused=fused)
 
 
 @needs_two_lanes

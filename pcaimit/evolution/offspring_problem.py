@@ -16,7 +16,7 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import NDArray
 
-from pcaimit.errors import UnreachableTargetError
+from pcaimit.errors import ShapeError, UnreachableTargetError
 from pcaimit.robot.arm import Arm
 from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
 
@@ -81,7 +81,13 @@ class OffspringProblem:
         return self.sigma.reshape(-1) > 0
 
     def trajectory(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``p(z)`` of Eq. 3.2 with the Hermite fitting, shape ``(n_steps, n_dims)``."""
+        """``p(z)`` of Eq. 3.2 with the Hermite fitting, shape ``(n_steps, n_dims)``.
+
+        Raises:
+            ShapeError: ``z`` is not ``(n_dims * m,)``.
+        """
+        if np.shape(z) != (self.gamma0.size,):
+            raise ShapeError(f"z: expected shape ({self.gamma0.size},), got {np.shape(z)}")
         gamma = self.gamma0 + self.sigma * z.reshape(self.gamma0.shape)
         return self.p_base + np.einsum("kti,ki->tk", self.B, gamma)
 
@@ -132,11 +138,12 @@ class OffspringProblem:
         ``(False, None)`` where the call does not apply (a step is not compiled for this
         arm, or a case the separate steps handle and name: see ``offspring_kernels``)."""
         arguments = arm.compiled_objective_arguments()
-        if arguments is None:
+        z = np.ascontiguousarray(z, dtype=np.float64)
+        if arguments is None or z.shape != (self.gamma0.size,):  # trajectory() names it
             return False, None
         kernel = _offspring_kernels()
         status, f, grad, p, q = kernel.offspring_cost_gradient(
-            np.ascontiguousarray(z, dtype=np.float64),
+            z,
             self.gamma0,
             self.sigma,
             self.B,
