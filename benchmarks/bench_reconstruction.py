@@ -62,7 +62,6 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=200)
     args = parser.parse_args()
     load_start = os.getloadavg()
-    import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
     from pcaimit.blas_threads import limit_blas_threads
 

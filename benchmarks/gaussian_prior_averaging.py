@@ -382,8 +382,6 @@ def main() -> None:
     parser.add_argument("cache_dir", type=Path, help="arrays per shape (computed if missing)")
     parser.add_argument("per_shape_dir", type=Path, help="a comparison run's output folder")
     args = parser.parse_args()
-    import scipy.linalg  # noqa: F401
-
     from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)

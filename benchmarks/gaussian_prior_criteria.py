@@ -53,8 +53,6 @@ def loo_rmse(name: str, protocol: str, variant: str) -> float:
 
 
 def main() -> None:
-    import scipy.linalg  # noqa: F401
-
     from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)

@@ -120,8 +120,6 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("per_shape_csv", type=Path)
     args = parser.parse_args()
-    import scipy.linalg  # noqa: F401
-
     from pcaimit.blas_threads import limit_blas_threads
 
     limit_blas_threads(1)

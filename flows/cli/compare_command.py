@@ -40,7 +40,6 @@ def fitted_summary(means: Any, width: int | None = None) -> str:
 
 def compare_command(args: argparse.Namespace) -> int:
     """Run :func:`pcaimit.comparison.run.run_comparison`, print the summary, log it."""
-    import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
     from pcaimit.blas_threads import limit_blas_threads
     from pcaimit.comparison.run import run_comparison

@@ -256,7 +256,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="OpenBLAS threads (default 1: the problems are tiny, threads only slow them)",
     )
     args = parser.parse_args(argv)
-    import scipy.linalg  # noqa: F401  (load scipy's OpenBLAS before limiting it)
 
     limit_blas_threads(args.blas_threads)
     result = run_comparison(args.out, args.shapes, protocols=args.protocols, quick=args.quick)

@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from pcaimit.robot.augmented_jacobian import SINGULAR_RATIO
 from pcaimit.robot.ik_kernels import geometric_ik, inverse_augmented_jacobian_kernel
 from pcaimit.robot.torque_cost_kernel import cost_gradient, time_derivative
 
@@ -102,6 +103,7 @@ def offspring_cost_gradient(
     B: NDArray[np.float64],
     p_base: NDArray[np.float64],
     dt: float,
+    weights: NDArray[np.float64],
     ref: NDArray[np.float64],
     ik: tuple[Any, ...],
     jacobian: tuple[Any, ...],
@@ -115,6 +117,8 @@ def offspring_cost_gradient(
         B: ``dp/dgamma``, C-contiguous ``(n_dims, n_steps, m)``.
         p_base: ``p`` at ``gamma = 0``, ``(n_steps, n_dims)`` in [m] and [rad].
         dt: sampling period in [s].
+        weights: the trapezoidal weights ``(n_steps,)`` in [s]
+            (:func:`pcaimit.robot.torque_cost.quadrature_weights`).
         ref, ik, jacobian, dynamics: the reference posture ``(1, 7)`` and the arm's
             constants of the IK, the inverse augmented Jacobian and the torque cost
             (:meth:`pcaimit.robot.Arm.compiled_objective_arguments`).
@@ -149,10 +153,8 @@ def offspring_cost_gradient(
     if not regular:
         return IRREGULAR, 0.0, gradient, p, q
     for t in range(n_steps):
-        if not (np.isfinite(ratio[t]) and ratio[t] >= 1e-10):  # _check_singular's test
+        if not (np.isfinite(ratio[t]) and ratio[t] >= SINGULAR_RATIO):  # _check_singular
             return UNREACHABLE, 0.0, gradient, p, q
-    weights = np.full(n_steps, dt)  # quadrature_weights
-    weights[0] = weights[-1] = 0.5 * dt
     f, df_dq, _ = cost_gradient(q, dt, weights, *dynamics)
     n_joints = df_dq.shape[1]
     df_dp = np.empty((n_steps, n_dims))
@@ -217,7 +219,6 @@ def pairwise_sum(a: NDArray[np.float64], start: int, n: int) -> float:
     sizes = np.empty(depth, dtype=np.int64)
     combine = np.empty(depth, dtype=np.bool_)
     values = np.empty(depth)
-    top = 0
     n_values = 0
     starts[0], sizes[0], combine[0] = start, n, False
     top = 1

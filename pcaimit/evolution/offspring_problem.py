@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from pcaimit.errors import ShapeError, UnreachableTargetError
 from pcaimit.robot.arm import Arm
 from pcaimit.robot.augmented_jacobian import inverse_augmented_jacobian
+from pcaimit.robot.torque_cost import quadrature_weights
 
 __all__ = ["OffspringProblem", "OffspringTask"]
 
@@ -149,6 +150,7 @@ class OffspringProblem:
             self.B,
             self.p_base,
             float(dt),
+            quadrature_weights(self.p_base.shape[0], dt),
             *arguments,
         )
         if status == kernel.FEASIBLE:

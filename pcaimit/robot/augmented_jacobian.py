@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from pcaimit.robot.arm import Arm
 
 __all__ = [
+    "SINGULAR_RATIO",
     "augmented_jacobian",
     "chain_augmented_jacobian",
     "inverse_augmented_jacobian",
@@ -143,9 +144,14 @@ def inverse_augmented_jacobian(
     return out
 
 
+#: Below this ``|det J| / prod(column norms)`` the augmented position counts as singular.
+SINGULAR_RATIO = 1e-10
+
+
 def _check_singular(ratio: NDArray[np.float64]) -> None:
-    """Raise where ``|det J| / prod(column norms)`` is below 1e-10 or not finite."""
-    bad = ~np.isfinite(ratio) | (ratio < 1e-10)
+    """Raise where ``|det J| / prod(column norms)`` is below :data:`SINGULAR_RATIO` or not
+    finite."""
+    bad = ~np.isfinite(ratio) | (ratio < SINGULAR_RATIO)
     if bad.any():
         frames = [int(i) for i in np.flatnonzero(bad)]
         raise UnreachableTargetError(
