@@ -29,7 +29,7 @@ from prefect.locking.filesystem import FileSystemLockManager
 import pcaimit
 from pcaimit.robot import Arm
 
-from .result_codec import ProjectSerializer
+from .result_serializer import ProjectSerializer
 
 __all__ = [
     "CACHED",
@@ -52,7 +52,13 @@ def code_version() -> str:
     codec and the recording; relative path, then content)."""
     h = hashlib.sha256()
     sources = {f"pcaimit/{p.relative_to(_PCAIMIT).as_posix()}": p for p in _PCAIMIT.rglob("*.py")}
-    for name in ("tasks.py", "cache_keys.py", "result_codec.py", "recording.py"):
+    for name in (
+        "tasks.py",
+        "cache_keys.py",
+        "result_codec.py",
+        "result_serializer.py",
+        "recording.py",
+    ):
         sources[f"pcaimit_flows/{name}"] = _HERE / name
     for rel in sorted(sources):
         h.update(f"{rel}\0".encode())
@@ -164,7 +170,7 @@ def locking_policy(lock_dir: Path) -> ContentKey:
 
 
 #: Task options of every cached task: the content key, results kept, never expiring, in
-#: the project's own format (:class:`~pcaimit_flows.result_codec.ProjectSerializer`, no
+#: the project's own format (:class:`~pcaimit_flows.result_serializer.ProjectSerializer`, no
 #: pickle); the flow adds its signed result store and the store's locks
 #: (:func:`pcaimit_flows.signed_results.store_options`, :func:`locking_policy`).
 CACHED: dict[str, Any] = {

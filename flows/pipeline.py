@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -143,23 +142,19 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
     workspace = load_workspace(config.case)
     files = config.demo_files()
     tracker = None
-    starting: Future[Any] | None = None
     if config.track:
-        from .tracking import RunTracker
+        from .tracking_process import RemoteRunTracker
 
-        # the MLflow store opens (1.8 s; 4 s when it is created) while the demonstrations
-        # are retargeted; the run is taken before the first metric
-        pool = ThreadPoolExecutor(1, thread_name_prefix="mlflow-run-start")
-        starting = pool.submit(
-            RunTracker.start,
+        # MLflow runs in a process of its own (tracking_process): the run starts there while
+        # the demonstrations are retargeted, and the flow waits for it only at the end
+        tracker = RemoteRunTracker.start(
             config,
-            arm,
+            arm.name,
             n_demos=len(files),
             task_runner=_runner_name(),
             tracking_uri=config.tracking_uri,
             files=files,
         )
-        pool.shutdown(wait=False)  # its one thread ends with the job
     t0 = time.perf_counter()
     try:
         # ---- ingestion and retargeting (Section 3.1), one task per file
@@ -196,8 +191,6 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         observer.advance("condition sets, primitives")
         t1 = time.perf_counter()
         seconds["ingestion"] = t1 - t0
-        if starting is not None:
-            tracker = starting.result()
         # ---- evolution (Chapter 3): the library's driver, offspring as cached tasks
         if tracker is not None:
             tracker.log_start(Population(setup.primitives, (None,) * cs.n_reachable, 0))
@@ -238,6 +231,8 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             states,
         )
         observer.advance("export")
+        if tracker is not None:
+            tracker.prepare(database)  # the model's kernels load there while outputs are made
         t3 = time.perf_counter()
         seconds["export"] = t3 - t2
         seconds["total"] = t3 - t0
@@ -293,8 +288,6 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             model_uri=model,
         )
     except BaseException as exc:
-        if tracker is None and starting is not None and starting.exception() is None:
-            tracker = starting.result()  # failed before the run was taken: still close it
         if tracker is not None:
             tracker.fail(exc)
         raise

@@ -26,9 +26,11 @@ value a tagged node::
 Decoding builds objects only of these kinds: arrays from bytes (numeric, bool or text
 dtypes; no object or structured arrays), and instances of dataclasses defined in
 ``pcaimit`` and ``pcaimit_flows`` modules through their constructors, so a record can
-neither run code nor name an arbitrary class. :class:`ProjectSerializer` is this codec as
-a Prefect serializer (``type: "pcaimit"``); :mod:`pcaimit_flows.signed_results` makes sure
-that Prefect reads only records written with it.
+neither run code nor name an arbitrary class.
+:class:`pcaimit_flows.result_serializer.ProjectSerializer` is this codec as a Prefect
+serializer (``type: "pcaimit"``); :mod:`pcaimit_flows.signed_results` makes sure that
+Prefect reads only records written with it. This module does not import Prefect (the
+served model and the MLflow tracking process decode and encode arms with it).
 """
 
 from __future__ import annotations
@@ -42,12 +44,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from prefect.serializers import Serializer
-from pydantic import Field
 
 from pcaimit.errors import PcaimitError
 
-__all__ = ["FORMAT", "ProjectSerializer", "RecordFormatError", "decode", "encode"]
+__all__ = ["FORMAT", "RecordFormatError", "decode", "encode"]
 
 #: What a MotionBasis and a MotionDatabase are stored as: their constructor arguments, by name.
 _BASIS_FIELDS = (
@@ -313,17 +313,3 @@ def decode(data: bytes) -> Any:
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or set(doc) != {"format", "value"}:
         raise RecordFormatError(f"not a {FORMAT} document")
     return _decode(doc["value"], "value")
-
-
-class ProjectSerializer(Serializer):
-    """:func:`encode` and :func:`decode` as a Prefect result serializer (``"pcaimit"``)."""
-
-    type: str = Field(default="pcaimit", frozen=True)
-
-    def dumps(self, obj: Any) -> bytes:
-        """The result as the codec's JSON document."""
-        return encode(obj)
-
-    def loads(self, blob: bytes) -> Any:
-        """The result of a document written by :meth:`dumps`."""
-        return decode(blob)

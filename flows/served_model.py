@@ -35,6 +35,8 @@ from pcaimit.database import MotionDatabase
 from pcaimit.errors import InvalidValueError
 from pcaimit.robot import Arm
 
+from .result_codec import decode, encode
+
 __all__ = ["COLUMNS", "DatabaseModel", "log_database_model", "predict_motions"]
 
 #: Columns of the output DataFrame, in order.
@@ -106,8 +108,6 @@ class DatabaseModel(PythonModel):
 
     def load_context(self, context: PythonModelContext) -> None:
         """Load the arm and the database from the model's artifacts."""
-        from .result_codec import decode
-
         arm = self.arm
         if arm is None and "arm" in context.artifacts:
             arm = decode(Path(context.artifacts["arm"]).read_bytes())
@@ -161,6 +161,20 @@ def _requirement_modules(modules: dict[str, list[str]]) -> Iterator[None]:
             setattr(ru, name, None)
 
 
+def example_targets(db: MotionDatabase) -> pd.DataFrame:
+    """The model's input example: one target at the centre of ``db``'s regions (columns
+    ``x``, ``y``, ``z`` [m])."""
+    x, y, z = db.workspace.region_bounds.mean(axis=(0, 1))
+    return pd.DataFrame({"x": [x], "y": [y], "z": [z]})
+
+
+def warm_up(db: MotionDatabase) -> None:
+    """Generate the input example's motion once (:func:`predict_motions`), so that the
+    compiled online kernels are loaded before :func:`log_database_model` needs them (1.5 s
+    in a new process on the 2-core reference machine)."""
+    predict_motions(db, example_targets(db))
+
+
 def log_database_model(
     run_id: str,
     tracking_uri: str,
@@ -168,6 +182,7 @@ def log_database_model(
     db: MotionDatabase,
     *,
     case: str,
+    arm_json: bytes | None = None,
 ) -> Any:
     """Log the database of a run as a pyfunc model ``database-model`` with its signature and
     register it as ``pcaimit-<case>`` (a new version per run).
@@ -178,6 +193,8 @@ def log_database_model(
         database: the published ``database.npz`` (its ``.json`` manifest beside it).
         db: the database itself (for the signature's example).
         case: the case's name.
+        arm_json: ``db.arm`` as :func:`pcaimit_flows.result_codec.encode` writes it
+            (default: encoded here, which imports Prefect's serializers).
 
     Returns:
         the :class:`mlflow.models.model.ModelInfo` (``model_uri``, ``registered_model_version``).
@@ -186,8 +203,8 @@ def log_database_model(
     from mlflow.models import ModelSignature, infer_signature
     from mlflow.types import ColSpec, Schema
 
-    from .result_codec import encode
-
+    if arm_json is None:
+        arm_json = encode(db.arm)
     inputs = Schema(
         [
             ColSpec("double", "x"),
@@ -196,8 +213,7 @@ def log_database_model(
             ColSpec("double", "q_E", required=False),
         ]
     )
-    x, y, z = db.workspace.region_bounds.mean(axis=(0, 1))
-    example = pd.DataFrame({"x": [x], "y": [y], "z": [z]})
+    example = example_targets(db)
     previous = mlflow.get_tracking_uri()
     mlflow.set_tracking_uri(tracking_uri)
     pyfunc_log = logging.getLogger("mlflow.pyfunc")
@@ -220,7 +236,7 @@ def log_database_model(
                 tempfile.TemporaryDirectory(prefix="pcaimit-model-") as tmp,
             ):
                 arm_file = Path(tmp) / "arm.json"
-                arm_file.write_bytes(encode(db.arm))
+                arm_file.write_bytes(arm_json)
                 return mlflow.pyfunc.log_model(
                     name="database-model",
                     # models from code: loading runs that file, nothing is unpickled

@@ -5,7 +5,7 @@ whose metadata names the serializer of its payload) and, when it reads one, trus
 name: a planted record naming the pickle serializer would run code on the next cached run,
 whatever serializer the task was given. Here the tasks get
 
-- :class:`~pcaimit_flows.result_codec.ProjectSerializer`: the payload is a JSON document of
+- :class:`~pcaimit_flows.result_serializer.ProjectSerializer`: the payload is a JSON document of
   the project's own types (arrays, frozen dataclasses, configs, typed results), decoded
   without pickle;
 - :class:`SignedFileSystem` as their result storage: every record file is
@@ -48,7 +48,7 @@ from pydantic import Field
 from pcaimit.atomic_write import atomic_write_bytes
 from pcaimit.errors import ResultRecordError
 
-from .result_codec import ProjectSerializer
+from .result_serializer import ProjectSerializer
 
 __all__ = [
     "KEY_FILE_ENV",
@@ -156,7 +156,7 @@ def verify_record(content: bytes, name: str, key: bytes, path: Path) -> bytes:
 class SignedFileSystem(LocalFileSystem):
     """A local folder of signed result records (the module docstring): Prefect storage
     that refuses, before Prefect parses them, records not signed with the result key or
-    not written by :class:`~pcaimit_flows.result_codec.ProjectSerializer`.
+    not written by :class:`~pcaimit_flows.result_serializer.ProjectSerializer`.
 
     Attributes:
         basepath: the store folder.

@@ -14,9 +14,10 @@ from __future__ import annotations
 import os
 import socket
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from mlflow.entities import RunTag, ViewType
-from mlflow.tracking import MlflowClient
+if TYPE_CHECKING:
+    from mlflow.tracking import MlflowClient
 
 __all__ = ["HOST_TAG", "PID_TAG", "START_TAG", "mark_stale_runs", "process_alive", "process_tags"]
 
@@ -63,6 +64,8 @@ def mark_stale_runs(client: MlflowClient) -> list[str]:
     Returns:
         the ids of the runs marked.
     """
+    from mlflow.entities import RunTag, ViewType
+
     host = socket.gethostname()
     experiments = [e.experiment_id for e in client.search_experiments(view_type=ViewType.ALL)]
     if not experiments:

@@ -13,7 +13,6 @@ machines). Look at it with::
 
 from __future__ import annotations
 
-import os
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,17 +24,24 @@ import pandas as pd
 from mlflow.entities import Metric, Param, RunTag, ViewType
 from mlflow.tracking import MlflowClient
 
-from pcaimit.evolution import GenerationReport, Population
-from pcaimit.human_likeness import HumanLikenessSummary
-from pcaimit.robot import Arm
-
-from .cache_keys import code_version
+from .run_metrics import (
+    failure,
+    final_metrics,
+    final_tags,
+    generation_metrics,
+    run_params,
+    start_metrics,
+)
 from .stale_runs import mark_stale_runs, process_tags
 from .tracking_context import context_tags, demonstrations_input, now_ms
+from .tracking_uri import artifact_root, default_tracking_uri
 
 if TYPE_CHECKING:
     from pcaimit.case_study import CaseOutputs, CaseStudyResult
     from pcaimit.comparison.run import ComparisonResult
+    from pcaimit.database import MotionDatabase
+    from pcaimit.evolution import GenerationReport, Population
+    from pcaimit.human_likeness import HumanLikenessSummary
 
     from .config import PipelineConfig
 
@@ -47,15 +53,6 @@ __all__ = [
     "log_comparison",
     "open_store",
 ]
-
-
-def default_tracking_uri(workdir: Path | None = None) -> str:
-    """``MLFLOW_TRACKING_URI``, else ``sqlite:///<workdir>/mlflow.db`` (absolute)."""
-    env = os.environ.get("MLFLOW_TRACKING_URI")
-    if env:
-        return env
-    base = (Path.cwd() if workdir is None else workdir).resolve()
-    return f"sqlite:///{base / 'mlflow.db'}"
 
 
 #: Held while a store opens (:func:`open_store`).
@@ -75,15 +72,10 @@ def open_store(tracking_uri: str | None = None) -> None:
         )
 
 
-def artifact_root(tracking_uri: str) -> Path | None:
-    """``mlartifacts/`` beside a local sqlite store (``sqlite:///dir/mlflow.db`` gives
-    ``dir/mlartifacts``); ``None`` for a tracking server, which has its own."""
-    if not tracking_uri.startswith("sqlite:///"):
-        return None
-    db = Path(tracking_uri.removeprefix("sqlite:///"))
-    if tracking_uri.startswith("sqlite:////"):
-        db = Path("/" + tracking_uri.removeprefix("sqlite:////"))
-    return db.resolve().parent / "mlartifacts"
+def _code_version() -> str:
+    from .cache_keys import code_version
+
+    return code_version()
 
 
 def experiment_id(client: MlflowClient, name: str, tracking_uri: str) -> str:
@@ -104,20 +96,20 @@ def _run_name(client: MlflowClient, experiment: str, config: PipelineConfig) -> 
     return f"{config.name} #{n} {stamp} lam={ev.lam:g} r={ev.radius:g} m={ev.n_components}"
 
 
-def _flat(value: Any) -> str:
-    if isinstance(value, tuple | list):
-        return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
-    return str(value)
-
-
 @dataclass
 class RunTracker:
-    """One MLflow run of one pipeline run.
+    """One MLflow run of one pipeline run, logged from this process.
+
+    The pipeline's flow logs through :class:`pcaimit_flows.tracking_process.RemoteRunTracker`,
+    which runs one of these in a process of its own; the values logged are built by
+    :mod:`pcaimit_flows.run_metrics` either way.
 
     Attributes:
         client: the MLflow client.
         run_id: the run.
         tracking_uri: the store.
+        model_uri: ``models:/pcaimit-<case>/<version>`` once :meth:`finish` registered the
+            database, else ``None``.
     """
 
     client: MlflowClient
@@ -130,54 +122,43 @@ class RunTracker:
     def start(
         cls,
         config: PipelineConfig,
-        arm: Arm,
+        robot: str,
         *,
         n_demos: int,
         task_runner: str,
         tracking_uri: str | None = None,
         files: Sequence[Path] = (),
+        owner: Mapping[str, str] | None = None,
+        code: str | None = None,
     ) -> RunTracker:
         """Create the run in experiment ``pcaimit-<case>``: a readable, distinct name
         (:func:`_run_name`), the context tags (:func:`context_tags`), the parameters
-        (``task_runner``: the class name of the flow's task runner), the owning process
-        (:func:`~pcaimit_flows.stale_runs.process_tags`; runs of dead processes of this
-        host are first marked KILLED), the capture ``files``
-        as its dataset input (:func:`demonstrations_dataset`), and, if
-        ``config.system_metrics``, MLflow's system metrics (CPU, memory) every 10 s."""
+        (:func:`pcaimit_flows.run_metrics.run_params`; ``robot``: the arm's name,
+        ``task_runner``: the class name of the flow's task runner), the owning process
+        (``owner``, default this one: :func:`~pcaimit_flows.stale_runs.process_tags`; runs of
+        dead processes of this host are first marked KILLED), the capture ``files`` as its
+        dataset input (:func:`demonstrations_dataset`), and, if ``config.system_metrics``,
+        MLflow's system metrics (CPU, memory) every 10 s. ``code``: the code version
+        (default :func:`pcaimit_flows.cache_keys.code_version`, which imports Prefect)."""
         uri = tracking_uri or default_tracking_uri()
         open_store(uri)  # at once if the command has opened it; waits if it is opening it
         client = MlflowClient(tracking_uri=uri)
         mark_stale_runs(client)  # runs of killed processes: KILLED, not RUNNING forever
         exp = experiment_id(client, f"pcaimit-{config.name}", uri)
-        ev = config.evolution
+        owner_tags = dict(process_tags() if owner is None else owner)
         run = client.create_run(
             exp,
             run_name=_run_name(client, exp, config),
-            tags=context_tags({"case": config.name, "task_runner": task_runner, **process_tags()}),
+            tags=context_tags({"case": config.name, "task_runner": task_runner, **owner_tags}),
         )
-        params = {
-            "case": config.name,
-            "method": ev.method,
-            "lam": ev.lam,
-            "radius": ev.radius,
-            "sigma_position": ev.sigma_position,
-            "sigma_angle": ev.sigma_angle,
-            "components": ev.n_components,
-            "min_parents": ev.min_parents,
-            "max_generations": ev.max_generations,
-            "max_iterations": ev.max_iterations,
-            "stop_when_worse": ev.stop_when_worse,
-            "seed": config.seed,
-            "robot": arm.name,
-            "code_version": code_version(),
-            "demos_dir": str(config.demo_folder),
-            "n_demos": n_demos,
-            "task_runner": task_runner,
-        }
-        client.log_batch(
-            run.info.run_id,
-            params=[Param(k, _flat(v)) for k, v in params.items()],
+        params = run_params(
+            config,
+            robot=robot,
+            n_demos=n_demos,
+            task_runner=task_runner,
+            code_version=code if code is not None else _code_version(),
         )
+        client.log_batch(run.info.run_id, params=[Param(k, v) for k, v in params.items()])
         if files:
             inputs = [demonstrations_input(files, name=f"{config.name}-demonstrations")]
             client.log_inputs(run.info.run_id, datasets=inputs)
@@ -194,44 +175,24 @@ class RunTracker:
             self.monitor.finish()
             self.monitor = None
 
-    def _metrics(self, values: Mapping[str, float], step: int) -> None:
+    def log_metrics(self, values: Mapping[str, float], step: int) -> None:
+        """Log ``values`` at ``step``, timestamped now."""
         ms = now_ms()
         self.client.log_batch(
             self.run_id, metrics=[Metric(k, float(v), ms, step) for k, v in values.items()]
         )
 
     def log_start(self, population: Population) -> None:
-        """Generation 0 (the demonstrations) of the per-generation metrics."""
-        self._metrics(
-            {
-                "torque_avg": population.average_cost,
-                "n_primitives": len(population.primitives),
-                "coverage": population.coverage,
-                "offspring_accepted": 0,
-            },
-            0,
-        )
+        """Generation 0 (the demonstrations) of the per-generation metrics
+        (:func:`pcaimit_flows.run_metrics.start_metrics`)."""
+        self.log_metrics(start_metrics(population), 0)
 
     def log_generation(
         self, report: GenerationReport, human_likeness: HumanLikenessSummary | None = None
     ) -> None:
-        """``torque_avg`` (Fig. 4.3), ``n_primitives``, ``offspring_accepted``, ``coverage``,
-        ``offspring_tried``, ``waiting``, ``deferred``, ``n_fallback`` and, when the generation kept
-        offspring, their human-likeness medians (``sparc_median``, ``log_jerk_median``,
-        ``speed_peaks_median``, ``peak_mean_speed_median``, ...), at step = generation."""
-        values = {
-            "torque_avg": report.torque_avg,
-            "n_primitives": report.n_primitives,
-            "offspring_accepted": report.accepted,
-            "offspring_tried": report.tried,
-            "coverage": report.coverage,
-            "waiting": report.waiting,
-            "deferred": report.deferred,
-            "n_fallback": report.n_fallback,
-        }
-        if human_likeness is not None and human_likeness.n > 0:
-            values |= {k: v for k, v in human_likeness.to_dict().items() if k != "n" and v == v}
-        self._metrics(values, report.generation)
+        """The generation's metrics (:func:`pcaimit_flows.run_metrics.generation_metrics`)
+        at step = generation."""
+        self.log_metrics(generation_metrics(report, human_likeness), report.generation)
 
     def finish(
         self,
@@ -244,75 +205,65 @@ class RunTracker:
         """Final metrics, the artifacts, the stop reason, the database as a registered pyfunc
         model (:func:`pcaimit_flows.served_model.log_database_model`); ends the run as
         FINISHED."""
-        ev = result.evolution
-        pop = ev.population
-        final = {
-            "regions": len(result.database.clusters),
-            "primitives": len(pop.primitives),
-            "generations": len(ev.reports),
-            "condition_sets_reachable": result.condition_sets.n_reachable,
-            "final_torque_avg": pop.average_cost,
-            "final_coverage": pop.coverage,
-            "online_generation_ms": outputs.online_check.median_ms,
-            "online_feasible_final": outputs.online_check.feasible_final,
-            "online_n_targets": outputs.online_check.n_targets,
-            "online_max_endpoint_error": outputs.online_check.max_endpoint_error,
-            **{
-                f"online_{k}": v
-                for k, v in outputs.online_check.human_likeness.to_dict().items()
-                if k != "n" and v == v
-            },
-            **{
-                f"demonstrations_{k}": v
-                for k, v in outputs.report["demonstrations_human_likeness"].items()
-                if k != "n" and v == v
-            },
-            "tasks_cached": sum(s == "Cached" for s in states.values()),
-            "tasks_total": len(states),
-        }
-        for key, value in result.seconds.items():
-            final[f"seconds_{key}"] = value
-        self._metrics(final, len(ev.reports))
-        self.client.log_batch(
-            self.run_id,
-            tags=[
-                RunTag("stop_reason", ev.stop_reason[:5000]),
-                RunTag("database", str(files.get("database.npz", ""))),
-                RunTag("recording", str(files.get("review.rrd", ""))),
-            ],
+        self.finish_with(
+            final_metrics(result, outputs, states),
+            final_tags(result, files),
+            files,
+            step=len(result.evolution.reports),
+            database=result.database,
+            case=result.case,
         )
+
+    def finish_with(
+        self,
+        metrics: Mapping[str, float],
+        tags: Mapping[str, str],
+        files: Mapping[str, Path],
+        *,
+        step: int,
+        database: MotionDatabase | None,
+        case: str,
+        arm_json: bytes | None = None,
+    ) -> None:
+        """:meth:`finish` from its values (:func:`pcaimit_flows.run_metrics.final_metrics`
+        and :func:`~pcaimit_flows.run_metrics.final_tags`): ``metrics`` at ``step``, ``tags``,
+        ``files`` as artifacts (``database/``, ``figures/``, ``recording/`` by suffix), the
+        published ``database.npz`` of ``files`` registered as model ``pcaimit-<case>`` with
+        ``database`` for its signature (``arm_json``: its arm, encoded, see
+        :func:`~pcaimit_flows.served_model.log_database_model`); ends the run as FINISHED."""
+        self.log_metrics(metrics, step)
+        self.client.log_batch(self.run_id, tags=[RunTag(k, v) for k, v in tags.items()])
         folders = {".npz": "database", ".json": "database", ".png": "figures", ".rrd": "recording"}
         for path in sorted(files.values()):
             self.client.log_artifact(self.run_id, str(path), folders.get(path.suffix, ""))
-        database = files.get("database.npz")
-        if database is not None:
+        published = files.get("database.npz")
+        if published is not None and database is not None:
             from .served_model import log_database_model
 
             info = log_database_model(
-                self.run_id, self.tracking_uri, database, result.database, case=result.case
+                self.run_id, self.tracking_uri, published, database, case=case, arm_json=arm_json
             )
-            self.model_uri = f"models:/pcaimit-{result.case}/{info.registered_model_version}"
+            self.model_uri = f"models:/pcaimit-{case}/{info.registered_model_version}"
         self._stop_monitor()
         self.client.set_terminated(self.run_id, "FINISHED")
 
     def fail(self, error: BaseException) -> None:
-        """End the run of a failed or interrupted pipeline run: KILLED for Ctrl-C
-        (:class:`KeyboardInterrupt`, also SIGTERM through the command), FAILED otherwise;
-        the tags ``error`` (``<type>: <message>``) and ``error_type`` say why."""
-        from prefect.exceptions import TerminationSignal
+        """End the run of a failed or interrupted pipeline run (:func:`failure`): KILLED for
+        Ctrl-C (:class:`KeyboardInterrupt`, also SIGTERM through the command), FAILED
+        otherwise; the tags ``error`` (``<type>: <message>``) and ``error_type`` say why."""
+        self.end(*failure(error))
 
-        # SIGTERM inside the flow is Prefect's TerminationSignal (its handler replaces the
-        # command's for the flow's duration); it re-raises SIGTERM to the command after
-        interrupted = isinstance(error, KeyboardInterrupt | TerminationSignal)
-        status = "KILLED" if interrupted else "FAILED"
-        message = " ".join(str(error).split()) or "(no message)"
+    def end(self, status: str, error_type: str, message: str) -> None:
+        """End the run as ``status`` (``KILLED`` or ``FAILED``) with the tags ``error``
+        (``<error_type>: <message>``, cut to 5000 characters) and ``error_type``. Never
+        raises: a store that is gone leaves the run as it was."""
         try:
             self._stop_monitor()
             self.client.log_batch(
                 self.run_id,
                 tags=[
-                    RunTag("error", f"{type(error).__name__}: {message}"[:5000]),
-                    RunTag("error_type", type(error).__name__),
+                    RunTag("error", f"{error_type}: {message}"[:5000]),
+                    RunTag("error_type", error_type),
                 ],
             )
             self.client.set_terminated(self.run_id, status)
@@ -348,7 +299,7 @@ def log_comparison(
         Param("protocols", ",".join(protocols)),
         Param("quick", str(quick)),
     ]
-    client.log_batch(pid, params=[*common, Param("code_version", code_version())])
+    client.log_batch(pid, params=[*common, Param("code_version", _code_version())])
     children = []
     ms = now_ms()
     for method in dict.fromkeys(summary.index.get_level_values("method")):

@@ -11,6 +11,7 @@ untouched file reads (the test can fail).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -680,15 +681,66 @@ def test_an_interrupted_run_ends_with_one_line_and_a_killed_mlflow_run(tmp_path,
     assert client.get_run(run.info.run_id).info.status == "KILLED"
 
 
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (``/proc``)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _wait_for_status(client, run_id: str, status: str, timeout: float = 60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        run = client.get_run(run_id)
+        if run.info.status == status:
+            return run
+        time.sleep(0.2)
+    return client.get_run(run_id)
+
+
 @pytest.mark.pipeline
-def test_kill_9_then_the_next_run_marks_the_stale_run_killed(tmp_path):
+def test_kill_9_of_the_command_leaves_its_run_killed_by_its_tracking_process(tmp_path):
+    """The MLflow tracking process (pcaimit_flows.tracking_process) reads the end of its
+    input when the command dies, ends the run KILLED and exits."""
+    proc = _cli(tmp_path, "--max-generations", "12")
+    try:
+        client, run = _wait_for_mlflow_run(tmp_path, proc)
+        kids = _children(proc.pid)
+        proc.kill()
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    after = _wait_for_status(client, run.info.run_id, "KILLED")
+    assert after.info.status == "KILLED" and after.data.tags["error_type"] == "ProcessDied"
+    assert "tracking process" in after.data.tags["error"]
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(Path(f"/proc/{k}").exists() for k in kids):
+        time.sleep(0.2)
+    left = [k for k in kids if Path(f"/proc/{k}").exists()]
+    for k in left:  # the server and its guard end by their own watchdog; do not wait
+        os.kill(k, signal.SIGKILL)
+    assert not left, f"processes left behind: {left}"
+
+
+@pytest.mark.pipeline
+def test_kill_9_of_every_process_then_the_next_run_marks_the_stale_run_killed(tmp_path):
     from mlflow.tracking import MlflowClient
     from pcaimit_flows.stale_runs import mark_stale_runs
 
     proc = _cli(tmp_path, "--max-generations", "12")
     try:
         client, run = _wait_for_mlflow_run(tmp_path, proc)
-        proc.kill()
+        # a power cut: the command and its tracking process, at once
+        for pid in [*_children(proc.pid), proc.pid]:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
         proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:

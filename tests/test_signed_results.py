@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pcaimit_flows.result_codec import ProjectSerializer, RecordFormatError, decode, encode
+from pcaimit_flows.result_codec import RecordFormatError, decode, encode
+from pcaimit_flows.result_serializer import ProjectSerializer
 from pcaimit_flows.signed_results import (
     KEY_FILE_ENV,
     MAGIC,

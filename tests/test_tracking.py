@@ -50,7 +50,12 @@ def store(tmp_path) -> str:
 def _start(store: str, tmp_path: Path, files) -> RunTracker:
     cfg = PipelineConfig(case="table", tracking_uri=store, out=tmp_path / "runs")
     return RunTracker.start(
-        cfg, Arm.default(), n_demos=len(files), task_runner="T", tracking_uri=store, files=files
+        cfg,
+        Arm.default().name,
+        n_demos=len(files),
+        task_runner="T",
+        tracking_uri=store,
+        files=files,
     )
 
 
@@ -77,7 +82,7 @@ def test_runs_have_distinct_names_context_tags_and_the_demonstrations(store, tmp
     assert (
         demonstrations_dataset(other, name="x").digest != ra.inputs.dataset_inputs[0].dataset.digest
     )
-    a._metrics({"torque_avg": 1.0}, 0)
+    a.log_metrics({"torque_avg": 1.0}, 0)
     (m,) = client.get_metric_history(a.run_id, "torque_avg")
     assert t0 - 1000 <= m.timestamp <= time.time() * 1000 + 1000  # a real time, not 1970
 
@@ -176,7 +181,7 @@ def test_system_metrics_are_off_by_default_and_stop_with_the_run(store, tmp_path
     assert _start(store, tmp_path, files).monitor is None
     cfg = PipelineConfig(case="table", out=tmp_path / "runs", system_metrics=True)
     tracker = RunTracker.start(
-        cfg, Arm.default(), n_demos=1, task_runner="T", tracking_uri=store, files=files
+        cfg, Arm.default().name, n_demos=1, task_runner="T", tracking_uri=store, files=files
     )
     thread = tracker.monitor._process
     assert thread is not None and thread.is_alive()

@@ -208,9 +208,11 @@ def _say(text: str) -> None:
 def run_command(args: argparse.Namespace) -> int:
     """``pcaimit run``: every case in turn, on one Prefect server.
 
-    The temporary Prefect server is launched first (unless ``PREFECT_API_URL`` names a
-    running server), so that it boots while the inputs are checked (without prefect) and
-    prefect, mlflow and the flow are imported; the first progress line follows the check.
+    The temporary Prefect server (unless ``PREFECT_API_URL`` names a running server) and
+    the MLflow tracking process (:mod:`pcaimit_flows.tracking_process`, unless
+    ``--no-track``) are launched first, so that they boot while the inputs are checked
+    (without prefect) and prefect and the flow are imported; the first progress line
+    follows the check.
     """
     t0 = time.perf_counter()
     needed = {"prefect": "pipeline", "rich": "pipeline"}
@@ -225,40 +227,42 @@ def run_command(args: argparse.Namespace) -> int:
 
     outside = outside_api_url()
     # the server boots (8-9 s, most of it imports) while the inputs are checked and prefect
-    # and mlflow imported; a bad input stops it before it has even bound its port
+    # imported; a bad input stops it before it has even bound its port
     early = None if outside else TemporaryServer.start()
     if early is not None:
         # before prefect is imported: Prefect's settings of import time are all that the
         # threads it starts itself see (the process pool's event forwarding); without the
         # URL there, that thread started an ephemeral server of its own, left running
         os.environ["PREFECT_API_URL"] = early.api_url
+    stack = contextlib.ExitStack()  # the MLflow tracking process, closed last
     try:
-        configs = pipeline_configs(args)
-    except BaseException:
-        if early is not None:
-            early.abandon()  # a refused command leaves nothing behind
-            os.environ.pop("PREFECT_API_URL", None)
-        raise
-    names = ", ".join(c.name for c in configs)
-    where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
-    _say(f"[{names}] inputs checked; {where}, loading prefect and mlflow ...")
-    try:
-        return _run(args, configs, early, t0)
+        tracking = None
+        if not args.no_track:
+            # MLflow is imported in the tracking process meanwhile (tracking_process)
+            from ..tracking_process import launch_shared
+
+            tracking = stack.enter_context(launch_shared())
+        try:
+            configs = pipeline_configs(args)
+        except BaseException:
+            if early is not None:
+                early.abandon()  # a refused command leaves nothing behind
+                os.environ.pop("PREFECT_API_URL", None)
+            raise
+        if tracking is not None and any(c.track for c in configs):
+            tracking.open()  # the store opens (or is created) once the inputs are good
+        names = ", ".join(c.name for c in configs)
+        where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
+        what = "prefect, and mlflow beside it" if tracking is not None else "prefect"
+        _say(f"[{names}] inputs checked; {where}, loading {what} ...")
+        try:
+            return _run(args, configs, early, t0)
+        finally:
+            if early is not None:
+                early.stop()
+                os.environ.pop("PREFECT_API_URL", None)
     finally:
-        if early is not None:
-            early.stop()
-            os.environ.pop("PREFECT_API_URL", None)
-
-
-def _open_stores(configs: list[Any]) -> None:
-    """Open the MLflow store of each tracked run (:func:`pcaimit_flows.tracking.open_store`);
-    an error here is the flow's to report, when it starts the run itself."""
-    from ..tracking import open_store
-
-    for cfg in configs:
-        if cfg.track:
-            with contextlib.suppress(Exception):
-                open_store(cfg.tracking_uri)
+        stack.close()
 
 
 def _load_kernels(configs: list[Any]) -> None:
@@ -273,8 +277,6 @@ def _load_kernels(configs: list[Any]) -> None:
 
 
 def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) -> int:
-    if any(c.track for c in configs):
-        quiet_mlflow()
     from ..environment import prefect_server, route_prefect_console_to_log
     from ..pipeline import run_pipeline
     from ..progress import observe
@@ -283,13 +285,9 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
 
     route_prefect_console_to_log()
     t_imports = time.perf_counter() - t0
-    # the compiled kernels load (1-2.5 s) and the MLflow stores open (1.8 s) while the
-    # server finishes booting
+    # the compiled kernels load (1-2.5 s) while the server finishes booting
     threading.Thread(
         target=_load_kernels, args=(configs,), name="pcaimit-load-kernels", daemon=True
-    ).start()
-    threading.Thread(
-        target=_open_stores, args=(configs,), name="pcaimit-open-mlflow", daemon=True
     ).start()
     with prefect_server(started=early) as api:
         _say(
