@@ -133,7 +133,7 @@ class TrackingProcess:
         # the child finds pcaimit_flows where this process found it, and names the same
         # entry point in MLflow's source tags
         boot = (
-            f"import os, sys; os.nice({_NICE}); "
+            f"import os, sys; hasattr(os, 'nice') and os.nice({_NICE}); "
             f"sys.path[:0] = {json.dumps([p for p in sys.path if p])}; "
             f"sys.argv = {json.dumps([sys.argv[0] if sys.argv else ''])}; "
             "from pcaimit_flows.tracking_process import serve; serve()"
