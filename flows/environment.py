@@ -30,6 +30,7 @@ __all__ = [
     "STATE_DIR",
     "TemporaryServer",
     "configure",
+    "home_log",
     "outside_api_url",
     "prefect_server",
     "result_store",
@@ -120,7 +121,7 @@ def route_prefect_console_to_log() -> Path:
     """
     import logging
 
-    log = _server_log().with_name("run.log")
+    log = home_log("run.log")
     root = logging.getLogger()
     for handler in root.handlers:
         if type(handler).__name__ == "PrefectConsoleHandler":
@@ -135,11 +136,17 @@ def route_prefect_console_to_log() -> Path:
     return log
 
 
-def _server_log() -> Path:
-    """``<PREFECT_HOME>/server.log``: where the temporary server's own output goes."""
+def home_log(name: str) -> Path:
+    """``<PREFECT_HOME>/<name>`` (the home created if missing): where the run's logs go
+    (``server.log``, ``run.log``, the MLflow tracking process's ``tracking.log``)."""
     home = Path(os.environ.get("PREFECT_HOME", str(STATE_DIR / "prefect" / "home")))
     home.mkdir(parents=True, exist_ok=True)
-    return home / "server.log"
+    return home / name
+
+
+def _server_log() -> Path:
+    """``<PREFECT_HOME>/server.log``: where the temporary server's own output goes."""
+    return home_log("server.log")
 
 
 def _free_port() -> int:

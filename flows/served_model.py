@@ -182,7 +182,6 @@ def log_database_model(
     db: MotionDatabase,
     *,
     case: str,
-    arm_json: bytes | None = None,
 ) -> Any:
     """Log the database of a run as a pyfunc model ``database-model`` with its signature and
     register it as ``pcaimit-<case>`` (a new version per run).
@@ -193,8 +192,6 @@ def log_database_model(
         database: the published ``database.npz`` (its ``.json`` manifest beside it).
         db: the database itself (for the signature's example).
         case: the case's name.
-        arm_json: ``db.arm`` as :func:`pcaimit_flows.result_codec.encode` writes it
-            (default: encoded here, which imports Prefect's serializers).
 
     Returns:
         the :class:`mlflow.models.model.ModelInfo` (``model_uri``, ``registered_model_version``).
@@ -203,8 +200,6 @@ def log_database_model(
     from mlflow.models import ModelSignature, infer_signature
     from mlflow.types import ColSpec, Schema
 
-    if arm_json is None:
-        arm_json = encode(db.arm)
     inputs = Schema(
         [
             ColSpec("double", "x"),
@@ -236,7 +231,7 @@ def log_database_model(
                 tempfile.TemporaryDirectory(prefix="pcaimit-model-") as tmp,
             ):
                 arm_file = Path(tmp) / "arm.json"
-                arm_file.write_bytes(arm_json)
+                arm_file.write_bytes(encode(db.arm))
                 return mlflow.pyfunc.log_model(
                     name="database-model",
                     # models from code: loading runs that file, nothing is unpickled

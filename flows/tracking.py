@@ -223,14 +223,12 @@ class RunTracker:
         step: int,
         database: MotionDatabase | None,
         case: str,
-        arm_json: bytes | None = None,
     ) -> None:
         """:meth:`finish` from its values (:func:`pcaimit_flows.run_metrics.final_metrics`
         and :func:`~pcaimit_flows.run_metrics.final_tags`): ``metrics`` at ``step``, ``tags``,
         ``files`` as artifacts (``database/``, ``figures/``, ``recording/`` by suffix), the
         published ``database.npz`` of ``files`` registered as model ``pcaimit-<case>`` with
-        ``database`` for its signature (``arm_json``: its arm, encoded, see
-        :func:`~pcaimit_flows.served_model.log_database_model`); ends the run as FINISHED."""
+        ``database`` for its signature; ends the run as FINISHED."""
         self.log_metrics(metrics, step)
         self.client.log_batch(self.run_id, tags=[RunTag(k, v) for k, v in tags.items()])
         folders = {".npz": "database", ".json": "database", ".png": "figures", ".rrd": "recording"}
@@ -241,7 +239,7 @@ class RunTracker:
             from .served_model import log_database_model
 
             info = log_database_model(
-                self.run_id, self.tracking_uri, published, database, case=case, arm_json=arm_json
+                self.run_id, self.tracking_uri, published, database, case=case
             )
             self.model_uri = f"models:/pcaimit-{case}/{info.registered_model_version}"
         self._stop_monitor()

@@ -48,7 +48,7 @@ from typing import IO, TYPE_CHECKING, Any
 
 from pcaimit.errors import PcaimitError
 
-from .result_codec import encode
+from .environment import home_log
 from .run_metrics import failure, final_metrics, final_tags, generation_metrics, start_metrics
 from .stale_runs import process_tags
 from .tracking_uri import default_tracking_uri
@@ -78,13 +78,6 @@ _PREFIX = 8
 class TrackingError(PcaimitError, RuntimeError):
     """The MLflow tracking process failed a call (the message has its error) or is gone
     (the message names its log)."""
-
-
-def _log_path() -> Path:
-    """``<PREFECT_HOME>/tracking.log`` (the run's Prefect home, as the server's log)."""
-    home = Path(os.environ.get("PREFECT_HOME", str(Path(".pcaimit") / "prefect" / "home")))
-    home.mkdir(parents=True, exist_ok=True)
-    return home / "tracking.log"
 
 
 class TrackingProcess:
@@ -128,7 +121,7 @@ class TrackingProcess:
         :func:`~pcaimit_flows.tracking_uri.default_tracking_uri`); returns at once. The
         store is opened by the first request that needs it (:meth:`open` opens it ahead)."""
         uri = tracking_uri or default_tracking_uri()
-        log = _log_path()
+        log = home_log("tracking.log")
         created = not log.exists()
         # the child finds pcaimit_flows where this process found it, and names the same
         # entry point in MLflow's source tags
@@ -446,7 +439,6 @@ class RemoteRunTracker:
                 step=len(result.evolution.reports),
                 database=result.database,
                 case=result.case,
-                arm_json=encode(result.database.arm),
             )
         finally:
             self.close()
