@@ -11,14 +11,19 @@ For each case, ``--repeats`` times in turn (so that the three share the machine'
 - *cold*: the same in another fresh folder, with the user cache the first run left (the
   migrated Prefect database template, :mod:`pcaimit_flows.server_database`): every
   later new folder on the machine;
-- *cached*: the same command again in that folder (every task from the cache).
+- *cached*: the same command again in that folder (every task from the cache);
+- *kept cold* and *kept cached*: the same two in a third fresh folder after
+  ``pcaimit server start`` there (:mod:`pcaimit_flows.kept_server`): the runs use the
+  folder's kept Prefect server instead of booting one each (its boot, before the first
+  run, and its CPU are not counted); ``pcaimit server stop`` afterwards. ``--no-kept``
+  leaves these out.
 
 Every command runs as a child of this process, with its output read line by line: the
 time of its first line is the "first line" column. Prints the medians and the ratios
 (pipeline / library, cached / cold), with the load average before and after.
 
     python benchmarks/bench_pipeline.py [--cases table shelf] [--repeats 3]
-        [--task-runner threads] [-- extra pcaimit run arguments]
+        [--task-runner threads] [--no-kept] [-- extra pcaimit run arguments]
 """
 
 from __future__ import annotations
@@ -88,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cases", nargs="+", default=["table", "shelf"])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--task-runner", default="threads")
+    parser.add_argument("--no-kept", action="store_true", help="no runs on a kept server")
     parser.add_argument("extra", nargs="*", help="more pcaimit run arguments (after --)")
     args = parser.parse_args(argv)
     py = sys.executable
@@ -95,12 +101,16 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for case in args.cases:
         kinds = ("library", "first", "cold", "cached")
+        if not args.no_kept:
+            kinds += ("kept cold", "kept cached")
         runs: dict[str, list[Timed]] = {n: [] for n in kinds}
         for k in range(args.repeats):
             lib = Path(tempfile.mkdtemp(prefix=f"bench-lib-{case}-"))
             new = Path(tempfile.mkdtemp(prefix=f"bench-first-{case}-"))
             pipe = Path(tempfile.mkdtemp(prefix=f"bench-pipe-{case}-"))
+            kept = Path(tempfile.mkdtemp(prefix=f"bench-kept-{case}-"))
             cache = {"PCAIMIT_CACHE_DIR": tempfile.mkdtemp(prefix="bench-user-cache-")}
+            server = [py, "-m", "pcaimit_flows.cli", "server"]
             try:
                 runs["library"].append(
                     timed([py, "-m", "pcaimit.case_study", "--case", case, "--out", "runs"], lib)
@@ -110,8 +120,15 @@ def main(argv: list[str] | None = None) -> int:
                 runs["first"].append(timed(cmd, new, cache))
                 runs["cold"].append(timed(cmd, pipe, cache))
                 runs["cached"].append(timed(cmd, pipe, cache))
+                if not args.no_kept:
+                    timed([*server, "start", "--idle-minutes", "10"], kept, cache)
+                    try:
+                        runs["kept cold"].append(timed(cmd, kept, cache))
+                        runs["kept cached"].append(timed(cmd, kept, cache))
+                    finally:
+                        timed([*server, "stop"], kept, cache)
             finally:
-                for folder in (lib, new, pipe, Path(cache["PCAIMIT_CACHE_DIR"])):
+                for folder in (lib, new, pipe, kept, Path(cache["PCAIMIT_CACHE_DIR"])):
                     shutil.rmtree(folder, ignore_errors=True)
             print(
                 f"[{case}] repeat {k + 1}: "
@@ -142,6 +159,23 @@ def main(argv: list[str] | None = None) -> int:
             f"| {cpu['library']:.1f} / {cpu['cold']:.1f} / {cpu['cached']:.1f} "
             f"| {first['cold']:.1f} / {first['cached']:.1f} |"
         )
+    if not args.no_kept:
+        print()
+        print(
+            "| case (kept server) | library [s] | pipeline cold / cached [s] | cold / library "
+            "| cached / cold | CPU cold / cached [s], without the server "
+            "| first line cold / cached [s] |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for case, med, cpu, first in rows:
+            print(
+                f"| {case} | {med['library']:.1f} "
+                f"| {med['kept cold']:.1f} / {med['kept cached']:.1f} "
+                f"| {med['kept cold'] / med['library']:.2f} "
+                f"| {med['kept cached'] / med['kept cold']:.2f} "
+                f"| {cpu['kept cold']:.1f} / {cpu['kept cached']:.1f} "
+                f"| {first['kept cold']:.1f} / {first['kept cached']:.1f} |"
+            )
     return 0
 
 

@@ -29,6 +29,7 @@ from .server_watchdog import start_watchdog
 __all__ = [
     "STATE_DIR",
     "TemporaryServer",
+    "answers",
     "configure",
     "home_log",
     "outside_api_url",
@@ -86,14 +87,15 @@ def configure(workdir: Path | None = None) -> dict[str, str]:
     return done
 
 
-def _drain() -> None:
+def _drain(settle: bool = True) -> None:
     """Flush Prefect's pending events and logs before the server stops (as
     ``prefect_test_harness`` does), or the stopping server logs cancelled writes.
 
     Must run while the run's API URL is still in the settings: a log or events worker
     started without it would start a second, ephemeral, server (measured: 22 s on a loaded
     machine, the cost of every run's shutdown before this was fixed). Only the workers
-    that exist are drained (``drain_all``), none is created for it.
+    that exist are drained (``drain_all``), none is created for it. ``settle``: wait
+    :data:`_SETTLE` seconds more for the server's own services (before it is stopped).
     """
     import inspect
 
@@ -108,7 +110,8 @@ def _drain() -> None:
                 await pending
 
     run_coro_as_sync(drain())
-    time.sleep(_SETTLE)  # let the server's own services write what they received
+    if settle:
+        time.sleep(_SETTLE)  # let the server's own services write what they received
 
 
 def route_prefect_console_to_log() -> Path:
@@ -155,7 +158,7 @@ def _free_port() -> int:
         return int(sock.getsockname()[1])
 
 
-def _answers(api_url: str, timeout: float = 2.0) -> bool:
+def answers(api_url: str, timeout: float = 2.0) -> bool:
     """Whether a Prefect API answers ``GET <api_url>/health`` with 200 (no HTTP proxy for
     this machine's own addresses)."""
     local = api_url.startswith(("http://127.0.0.1:", "http://localhost:"))
@@ -270,7 +273,7 @@ class TemporaryServer:
                 raise RuntimeError(
                     f"the temporary Prefect server exited with status {code} (see {_server_log()})"
                 )
-            if _answers(self.api_url, timeout=1.0):
+            if answers(self.api_url, timeout=1.0):
                 if self.database is not None:
                     self.database.answered()
                 return self.api_url
@@ -338,14 +341,18 @@ def prefect_server(timeout: int = 120, *, started: TemporaryServer | None = None
     if current and (started is None or str(current) != started.api_url):
         if started is not None:
             started.stop()
-        if not _answers(str(current), timeout=5.0):
+        if not answers(str(current), timeout=5.0):
             from pcaimit.errors import InvalidValueError
 
             raise InvalidValueError(
                 f"PREFECT_API_URL = {current}: no Prefect server answers there "
                 "(start one with prefect server start, or unset it for a temporary one)"
             )
-        yield str(current)
+        try:
+            yield str(current)
+        finally:
+            # the command ends with os._exit: what is still queued would be lost
+            _drain(settle=False)
         return
 
     server = started if started is not None else TemporaryServer.start()

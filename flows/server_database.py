@@ -38,7 +38,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ServerDatabase", "cache_dir", "template_path"]
+__all__ = ["ServerDatabase", "cache_dir", "prefect_version", "template_path"]
 
 #: Environment variables naming a database of the user's own (then nothing is done here).
 _USER_DATABASE = (
@@ -62,13 +62,13 @@ def cache_dir() -> Path:
     return Path(base) / "pcaimit"
 
 
-def _prefect_version() -> str:
+def prefect_version() -> str:
     return importlib.metadata.version("prefect")
 
 
 def template_path(version: str | None = None) -> Path:
     """The template database of a Prefect version (default: the installed one)."""
-    return cache_dir() / "prefect-server" / (version or _prefect_version()) / "prefect.db"
+    return cache_dir() / "prefect-server" / (version or prefect_version()) / "prefect.db"
 
 
 def _revision(db: Path) -> str | None:
@@ -144,7 +144,7 @@ class ServerDatabase:
         path = home / "prefect.db"
         plan = cls(path)
         try:
-            version = _prefect_version()
+            version = prefect_version()
         except importlib.metadata.PackageNotFoundError:
             return plan
         if not path.exists():
@@ -190,7 +190,7 @@ class ServerDatabase:
         revision = _revision(self.path)
         if revision is None:
             return
-        version = _prefect_version()
+        version = prefect_version()
         with contextlib.suppress(OSError):
             self._write_marker(version, revision)
             if self.created and _revision(template_path(version)) is None:

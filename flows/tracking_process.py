@@ -35,6 +35,7 @@ import itertools
 import json
 import os
 import pickle
+import queue
 import select
 import signal
 import subprocess
@@ -499,12 +500,31 @@ def _serve_requests(requests: IO[bytes], replies: IO[bytes]) -> None:
             return None
         raise ValueError(f"unknown request {op!r}")
 
+    # a reader thread takes every request off the pipe as soon as it is written, so that
+    # the flow's process never blocks on a send while this one is busy (the database for
+    # the model's warm-up is a pickle of about a megabyte, the pipe holds 64 KiB; the
+    # flow's send of it waited 0.8 s in a cached run)
+    inbox: queue.SimpleQueue[tuple[str, tuple[Any, ...], dict[str, Any]] | None]
+    inbox = queue.SimpleQueue()
+
+    def read() -> None:
+        try:
+            while True:
+                inbox.put(pickle.load(requests))
+        except EOFError:
+            pass
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            inbox.put(None)
+
+    threading.Thread(target=read, name="pcaimit-tracking-requests", daemon=True).start()
     try:
         while True:
-            try:
-                op, args, kwargs = pickle.load(requests)
-            except EOFError:
+            request = inbox.get()
+            if request is None:
                 break
+            op, args, kwargs = request
             began = time.perf_counter()
             try:
                 reply: tuple[Any, ...] = ("ok", handle(op, args, kwargs))

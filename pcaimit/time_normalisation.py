@@ -59,13 +59,18 @@ def resample(y: ArrayLike, n_steps: int) -> NDArray[np.float64]:
         n_steps: number of output samples (>= 2); first and last samples are kept.
 
     Returns:
-        shape ``(n_steps, n_dims)``.
+        shape ``(n_steps, n_dims)``. Onto its own number of samples, a copy of ``y``: the
+        spline through the samples, evaluated at them, gives the same bits (each sample
+        is the start of its interval, where the cubic is its constant term), and skipping
+        it saves 1 ms per call (the per-generation RMS to the demonstrations).
     """
     arr = check_array(y, "y", (None, None))
     if arr.shape[0] < 2:
         raise ShapeError(f"y: need at least 2 samples to resample, got {arr.shape[0]}")
     if n_steps < 2:
         raise ShapeError(f"n_steps: need at least 2, got {n_steps}")
+    if arr.shape[0] == n_steps:
+        return np.array(arr, dtype=np.float64)
     s_in = np.linspace(0.0, 1.0, arr.shape[0])
     s_out = np.linspace(0.0, 1.0, n_steps)
     if arr.shape[0] == 2:

@@ -19,7 +19,7 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     monkeypatch.setenv("PCAIMIT_CACHE_DIR", str(folder))
     for key in sd._USER_DATABASE:
         monkeypatch.delenv(key, raising=False)
-    monkeypatch.setattr(sd, "_prefect_version", lambda: "9.9.9")
+    monkeypatch.setattr(sd, "prefect_version", lambda: "9.9.9")
     return folder
 
 
@@ -90,7 +90,7 @@ def test_a_database_migrated_by_another_prefect_is_migrated_again(
         conn.execute("UPDATE alembic_version SET version_num = 'head1'")
     conn.close()
     assert ServerDatabase.prepare(home).env == sd._SKIP
-    monkeypatch.setattr(sd, "_prefect_version", lambda: "10.0.0")
+    monkeypatch.setattr(sd, "prefect_version", lambda: "10.0.0")
     assert ServerDatabase.prepare(home).env == {}
 
 

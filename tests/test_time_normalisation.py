@@ -61,6 +61,21 @@ def test_resample_is_exact_for_cubics_and_keeps_endpoints():
     )
 
 
+def test_resample_onto_its_own_grid_is_the_splines_value_bit_for_bit(rng):
+    """The shortcut for ``n_steps == len(y)`` returns what the spline gives at its own
+    samples (the end samples kept, as for any grid), bit for bit, and a copy."""
+    from scipy.interpolate import CubicSpline
+
+    for n in (3, 4, 50, 201, 1000):
+        y = rng.normal(size=(n, 3)) * rng.uniform(0.01, 100.0)
+        s = np.linspace(0.0, 1.0, n)
+        spline = CubicSpline(s, y, axis=0, bc_type="not-a-knot")(s)
+        spline[[0, -1]] = y[[0, -1]]
+        out = resample(y, n)
+        np.testing.assert_array_equal(out, spline)
+        assert out is not y and not np.shares_memory(out, y)
+
+
 def test_smoothing_spline_removes_marker_noise(rng):
     t = np.arange(200) * 0.01
     truth = np.stack([np.sin(2 * t), 0.3 * t**2], axis=1)

@@ -6,6 +6,7 @@
                 [--dask-address tcp://host:8786] [--max-generations N] [--out runs]
     pcaimit generate --db runs/table/database.npz --target 0.35 -0.15 -0.25
                 [--change-at 1.5 --new-target 0.40 -0.10 -0.25] [--csv m.csv] [--rrd m.rrd]
+    pcaimit server start|stop|status [--idle-minutes 30]
     pcaimit compare [--quick] [--out runs/comparison]
 
 | module | what |
@@ -16,6 +17,7 @@
 | ``generate_command`` | ``pcaimit generate`` |
 | ``compare_command`` | ``pcaimit compare`` |
 | ``segment_command`` | ``pcaimit segment``: long captures to one file per reach |
+| ``server_command`` | ``pcaimit server``: a Prefect server kept for the folder's runs |
 
 Bad arguments and bad data print one line on stderr and exit with status 2, before
 anything is written. The environment (analytics off, project-local Prefect home and
@@ -85,6 +87,8 @@ def _main(argv: Sequence[str] | None) -> int:
             from .generate_command import generate_command as handler
         elif args.command == "segment":
             from .segment_command import segment_command as handler
+        elif args.command == "server":
+            from .server_command import server_command as handler
         else:
             from .compare_command import compare_command as handler
         return handler(args)

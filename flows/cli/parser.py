@@ -1,4 +1,5 @@
-"""The argument parser of the ``pcaimit`` command (``run``, ``generate``, ``compare``).
+"""The argument parser of the ``pcaimit`` command (``run``, ``generate``, ``segment``,
+``server``, ``compare``).
 
 Every option has a help text and shows its default (``pcaimit run --help``). Bad arguments
 raise :class:`UsageError` (one line, exit status 2) instead of argparse's usage dump.
@@ -230,6 +231,24 @@ def _add_segment(sub: argparse._SubParsersAction) -> None:
     seg.add_argument("--pad", type=float, default=0.1, help="rest kept before and after [s]")
 
 
+def _add_server(sub: argparse._SubParsersAction) -> None:
+    srv = sub.add_parser(
+        "server",
+        help="keep a Prefect server for this folder's runs (start, stop, status)",
+        description="Keep the Prefect server that pcaimit run otherwise boots for every run "
+        "(9-11 s on two cores): the runs in this folder use it while it runs. It stops after "
+        "--idle-minutes without a run, or with pcaimit server stop.",
+        formatter_class=_Formatter,
+    )
+    srv.add_argument("action", choices=["start", "stop", "status"], help="what to do")
+    srv.add_argument(
+        "--idle-minutes",
+        type=float,
+        default=30.0,
+        help="start: minutes without a run after which it stops itself (0: never)",
+    )
+
+
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     cmp_ = sub.add_parser(
         "compare",
@@ -263,5 +282,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_generate(sub)
     _add_segment(sub)
+    _add_server(sub)
     _add_compare(sub)
     return p

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import importlib.util
 import logging
 import os
@@ -208,8 +209,9 @@ def _say(text: str) -> None:
 def run_command(args: argparse.Namespace) -> int:
     """``pcaimit run``: every case in turn, on one Prefect server.
 
-    The temporary Prefect server (unless ``PREFECT_API_URL`` names a running server) and
-    the MLflow tracking process (:mod:`pcaimit_flows.tracking_process`, unless
+    The temporary Prefect server (unless ``PREFECT_API_URL`` names a running server, or
+    the folder has a kept one, :mod:`pcaimit_flows.kept_server`) and the MLflow tracking
+    process (:mod:`pcaimit_flows.tracking_process`, unless
     ``--no-track``) are launched first, so that they boot while the inputs are checked
     (without prefect) and prefect and the flow are imported; the first progress line
     follows the check.
@@ -224,17 +226,24 @@ def run_command(args: argparse.Namespace) -> int:
         needed["prefect_dask"] = "pipeline"
     _require(needed)
     from ..environment import TemporaryServer, outside_api_url
+    from ..kept_server import find_kept_server, in_use
 
     outside = outside_api_url()
+    # a server kept for this folder (pcaimit server start) saves the boot
+    kept = None if outside else find_kept_server()
     # the server boots (8-9 s, most of it imports) while the inputs are checked and prefect
     # imported; a bad input stops it before it has even bound its port
-    early = None if outside else TemporaryServer.start()
-    if early is not None:
+    early = None if outside or kept else TemporaryServer.start()
+    ours = early.api_url if early is not None else kept.api_url if kept is not None else None
+    if ours is not None:
         # before prefect is imported: Prefect's settings of import time are all that the
         # threads it starts itself see (the process pool's event forwarding); without the
         # URL there, that thread started an ephemeral server of its own, left running
-        os.environ["PREFECT_API_URL"] = early.api_url
+        os.environ["PREFECT_API_URL"] = ours
     stack = contextlib.ExitStack()  # the MLflow tracking process, closed last
+    if kept is not None:
+        stack.enter_context(in_use(kept))  # its idle timer waits for this run
+        stack.callback(os.environ.pop, "PREFECT_API_URL", None)
     try:
         tracking = None
         if not args.no_track:
@@ -252,7 +261,12 @@ def run_command(args: argparse.Namespace) -> int:
         if tracking is not None and any(c.track for c in configs):
             tracking.open()  # the store opens (or is created) once the inputs are good
         names = ", ".join(c.name for c in configs)
-        where = f"Prefect server {outside}" if outside else "starting a temporary Prefect server"
+        if kept is not None:
+            where = f"the folder's kept Prefect server {kept.api_url}"
+        elif outside:
+            where = f"Prefect server {outside}"
+        else:
+            where = "starting a temporary Prefect server"
         what = "prefect, and mlflow beside it" if tracking is not None else "prefect"
         _say(f"[{names}] inputs checked; {where}, loading {what} ...")
         try:
@@ -265,15 +279,61 @@ def run_command(args: argparse.Namespace) -> int:
         stack.close()
 
 
-def _load_kernels(configs: list[Any]) -> None:
-    """Load the compiled kernels of the runs' arms
-    (:func:`pcaimit.robot.load_kernels.load_kernels`); an error here is the flow's to
-    report, when it builds the arm itself."""
-    from pcaimit.robot.load_kernels import load_kernels
+#: Modules the flow imports on first use, in the order it reaches them: Prefect's
+#: parameter encoding and visualisation check at the flow's call, the offspring and online
+#: kernels, matplotlib for the figures, Rerun for the recording (0.25, 0.02, -, -, 0.86
+#: and 0.79 s measured after prefect and the flow on the 2-core machine).
+FIRST_USE = (
+    "fastapi.encoders",
+    "prefect.utilities.visualization",
+    "pcaimit.evolution.offspring_kernels",
+    "pcaimit.database.online_kernel",
+    "matplotlib.figure",
+    "matplotlib.backends.backend_agg",
+    "pcaimit_flows.recording",
+)
 
-    for cfg in configs:
-        with contextlib.suppress(Exception):
-            load_kernels(cfg.robot.build())
+
+class _WarmUp(threading.Thread):
+    """Loads the compiled kernels of the runs' arms
+    (:func:`pcaimit.robot.load_kernels.load_kernels`); then, while a temporary server is
+    still booting, imports :data:`FIRST_USE` one by one: this process has nothing else to
+    do then, and each of those imports held the GIL in the flow. :meth:`server_ready`
+    stops the imports and waits for the one under way, so that the flow never imports
+    beside it (two threads importing modules that import each other can see a module
+    half made). An error here is the flow's to report, when it builds the arm or imports
+    the module itself."""
+
+    def __init__(self, configs: list[Any], *, imports: bool) -> None:
+        super().__init__(name="pcaimit-warm-up", daemon=True)
+        self.configs = configs
+        self.imports = imports
+        self._stop_imports = threading.Event()
+        self._importing = threading.Lock()
+
+    def run(self) -> None:
+        from pcaimit.robot.load_kernels import load_kernels
+
+        for cfg in self.configs:
+            with contextlib.suppress(Exception):
+                load_kernels(cfg.robot.build())
+        if not self.imports:
+            return
+        record = any(c.record for c in self.configs)
+        for name in FIRST_USE:
+            if name == "pcaimit_flows.recording" and not record:
+                continue
+            with self._importing:
+                if self._stop_imports.is_set():
+                    return
+                with contextlib.suppress(Exception):
+                    importlib.import_module(name)
+
+    def server_ready(self) -> None:
+        """No import is started after this; returns once the one under way is done."""
+        self._stop_imports.set()
+        with self._importing:
+            pass
 
 
 def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) -> int:
@@ -285,11 +345,12 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
 
     route_prefect_console_to_log()
     t_imports = time.perf_counter() - t0
-    # the compiled kernels load (1-2.5 s) while the server finishes booting
-    threading.Thread(
-        target=_load_kernels, args=(configs,), name="pcaimit-load-kernels", daemon=True
-    ).start()
+    # the compiled kernels load (1-2.5 s), and the flow's later imports are done, while a
+    # temporary server finishes booting
+    warm = _WarmUp(configs, imports=early is not None)
+    warm.start()
     with prefect_server(started=early) as api:
+        warm.server_ready()
         _say(
             f"[{', '.join(c.name for c in configs)}] Prefect API {api} ready "
             f"({time.perf_counter() - t0:.1f} s; imports done at {t_imports:.1f} s)"
@@ -306,5 +367,8 @@ def _run(args: argparse.Namespace, configs: list[Any], early: Any, t0: float) ->
                 bars.finish_generations()
             print(summary(res, time.perf_counter() - t1), flush=True)
         if early is not None:
-            _say(f"[{', '.join(c.name for c in configs)}] stopping the temporary Prefect server")
+            _say(
+                f"[{', '.join(c.name for c in configs)}] stopping the temporary Prefect server "
+                "(pcaimit server start keeps one for the next runs in this folder)"
+            )
     return 0
