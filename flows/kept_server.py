@@ -113,6 +113,20 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _is_supervisor(pid: int) -> bool:
+    """Whether ``pid`` is alive and, where ``/proc`` tells, a kept server's supervisor (a
+    record outlives a reboot, and its pid may belong to another process since)."""
+    if not _alive(pid):
+        return False
+    cmdline = Path(f"/proc/{pid}/cmdline")
+    try:
+        return b"pcaimit_flows.kept_server" in cmdline.read_bytes()
+    except FileNotFoundError:
+        return not Path("/proc/self/cmdline").exists()  # no /proc here: trust the pid
+    except OSError:
+        return True
+
+
 def read_record(path: Path | None = None) -> KeptServer | None:
     """The record at ``path`` (default :func:`record_path`), or ``None`` when there is none
     or it cannot be read as one (a damaged record means no server this command knows)."""
@@ -134,15 +148,16 @@ def read_record(path: Path | None = None) -> KeptServer | None:
 def find_kept_server(*, check: bool = True) -> KeptServer | None:
     """The kept server of this Prefect home, if it can serve this process's runs.
 
-    ``None`` when there is no record, the record is damaged, its supervisor is gone (the
-    record is then removed), it runs another Prefect version than the one installed here,
-    or (with ``check``) it does not answer ``/health`` within a second.
+    ``None`` when there is no record, the record is damaged, its supervisor is gone or its
+    pid belongs to another program now (the record is then removed), it runs another
+    Prefect version than the one installed here, or (with ``check``) it does not answer
+    ``/health`` within a second.
     """
     path = record_path()
     if not path.exists():
         return None
     kept = read_record(path)
-    if kept is None or not _alive(kept.pid):
+    if kept is None or not _is_supervisor(kept.pid):
         with contextlib.suppress(OSError):
             path.unlink()
         return None
@@ -315,7 +330,7 @@ def stop_kept_server(timeout: float = 15.0) -> KeptServer | None:
     """
     path = record_path()
     kept = read_record(path)
-    if kept is None or not _alive(kept.pid):
+    if kept is None or not _is_supervisor(kept.pid):
         with contextlib.suppress(OSError):
             path.unlink()
         return None

@@ -297,6 +297,10 @@ def test_compare_logs_one_mlflow_run_per_method(workdir, capsys):
         "tasks",
         "tracking",
         "tracking_context",
+        "kept_server",
+        "tracking_process",
+        "cli.run_command",
+        "cli.server_command",
     ],
 )
 def test_every_exported_name_resolves_and_all_is_sorted(module):
@@ -306,6 +310,27 @@ def test_every_exported_name_resolves_and_all_is_sorted(module):
     assert list(mod.__all__) == sorted(mod.__all__)
     for name in mod.__all__:
         assert hasattr(mod, name), f"pcaimit_flows.{module}.{name}"
+
+
+def test_what_is_imported_ahead_depends_on_whether_the_run_will_compute(tmp_path):
+    """While a temporary server boots, the modules of the flow's first call always; the
+    kernels, matplotlib and Rerun only when the run will compute (an empty result store,
+    or --refresh-cache); Rerun only when it records."""
+    from pcaimit_flows.cli.run_command import COMPUTING, EVERY_RUN, warm_up_modules
+    from pcaimit_flows.config import PipelineConfig
+
+    store = tmp_path / "results"
+    fresh = PipelineConfig(case="table", store=store)
+    assert warm_up_modules([fresh]) == [*EVERY_RUN, *COMPUTING]
+    silent = PipelineConfig(case="table", store=store, record=False)
+    assert "pcaimit_flows.recording" not in warm_up_modules([silent])
+    assert "matplotlib.figure" in warm_up_modules([silent])
+    store.mkdir()
+    (store / "a-record").write_text("{}")
+    assert warm_up_modules([fresh]) == list(EVERY_RUN)  # a re-run: from the cache
+    again = PipelineConfig(case="table", store=store, refresh_cache=True)
+    assert warm_up_modules([again]) == [*EVERY_RUN, *COMPUTING]
+    assert warm_up_modules([fresh, again]) == [*EVERY_RUN, *COMPUTING]
 
 
 def test_fingerprint_is_content_not_layout():

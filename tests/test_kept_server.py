@@ -88,15 +88,31 @@ def test_in_use_registers_the_run_for_its_duration(home):
     assert ks.idle_seconds(users, 0.0, time.time()) < 5.0  # counts from the run's end
 
 
-def test_a_run_finds_only_a_live_answering_server_of_its_prefect_version(home):
+@pytest.fixture
+def supervisor():
+    """A live process that looks like a kept server's supervisor (its command line names
+    the module); killed at the end."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import time; time.sleep(120)  # pcaimit_flows.kept_server"]
+    )
+    yield proc.pid
+    proc.kill()
+    proc.wait()
+
+
+def test_a_run_finds_only_a_live_answering_server_of_its_prefect_version(home, supervisor):
     assert ks.find_kept_server() is None  # no record
     path = _write_record(home, pid=_dead_pid())
     assert ks.find_kept_server() is None
     assert not path.exists(), "the record of a dead supervisor is removed"
-    path = _write_record(home, prefect="0.0.1")
+    if Path("/proc/self/cmdline").exists():
+        path = _write_record(home, pid=os.getpid())  # alive, but not a supervisor
+        assert ks.find_kept_server(check=False) is None
+        assert not path.exists(), "the record of a reused pid is removed"
+    path = _write_record(home, pid=supervisor, prefect="0.0.1")
     assert ks.find_kept_server() is None
     assert path.exists(), "another Prefect version's server is left alone"
-    path = _write_record(home)  # this process as the supervisor; nothing listens on port 9
+    path = _write_record(home, pid=supervisor)  # nothing listens on port 9
     assert ks.find_kept_server(check=False) == ks.read_record(path)
     assert ks.find_kept_server() is None
     path.write_text('{"pid": 1, "api_url": ')  # damaged

@@ -279,13 +279,18 @@ def run_command(args: argparse.Namespace) -> int:
         stack.close()
 
 
-#: Modules the flow imports on first use, in the order it reaches them: Prefect's
-#: parameter encoding and visualisation check at the flow's call, the offspring and online
-#: kernels, matplotlib for the figures, Rerun for the recording (0.25, 0.02, -, -, 0.86
-#: and 0.79 s measured after prefect and the flow on the 2-core machine).
-FIRST_USE = (
-    "fastapi.encoders",
-    "prefect.utilities.visualization",
+#: Modules every flow run imports on first use: Prefect's parameter encoding and its
+#: visualisation check at the flow's call (0.25 and 0.02 s measured after prefect and the
+#: flow on the 2-core machine).
+EVERY_RUN = ("fastapi.encoders", "prefect.utilities.visualization")
+
+#: Modules only a run that computes imports: the offspring and online kernels, matplotlib
+#: for the figures, Rerun for the recording (0.86 and 0.79 s for the last two). Imported
+#: ahead only in a folder whose result store is still empty: in a cached run they cost
+#: CPU while the server boots and are never used (with them always imported, a cached
+#: shelf run took 26.0 / 26.6 s against 23.2 / 25.2 s for the tree before, and 4-5 s more
+#: CPU, two alternating rounds of bench_pipeline).
+COMPUTING = (
     "pcaimit.evolution.offspring_kernels",
     "pcaimit.database.online_kernel",
     "matplotlib.figure",
@@ -294,10 +299,32 @@ FIRST_USE = (
 )
 
 
+def _computes(cfg: Any) -> bool:
+    """Whether the run of ``cfg`` will compute (rather than take from the cache): its
+    result store holds nothing yet, or ``--refresh-cache``. A guess for what to import
+    ahead, nothing more."""
+    from ..environment import result_store
+
+    store = cfg.store or result_store()
+    return bool(cfg.refresh_cache) or not (store.is_dir() and any(store.iterdir()))
+
+
+def warm_up_modules(configs: list[Any]) -> list[str]:
+    """What to import while a temporary server boots for the runs of ``configs``:
+    :data:`EVERY_RUN`, and :data:`COMPUTING` if one of them will compute (Rerun only if
+    one records)."""
+    names = list(EVERY_RUN)
+    if any(_computes(c) for c in configs):
+        record = any(c.record for c in configs)
+        names += [n for n in COMPUTING if record or n != "pcaimit_flows.recording"]
+    return names
+
+
 class _WarmUp(threading.Thread):
     """Loads the compiled kernels of the runs' arms
     (:func:`pcaimit.robot.load_kernels.load_kernels`); then, while a temporary server is
-    still booting, imports :data:`FIRST_USE` one by one: this process has nothing else to
+    still booting, imports :data:`EVERY_RUN` and, for a run that will compute
+    (:func:`_computes`), :data:`COMPUTING`, one by one: this process has nothing else to
     do then, and each of those imports held the GIL in the flow. :meth:`server_ready`
     stops the imports and waits for the one under way, so that the flow never imports
     beside it (two threads importing modules that import each other can see a module
@@ -319,10 +346,7 @@ class _WarmUp(threading.Thread):
                 load_kernels(cfg.robot.build())
         if not self.imports:
             return
-        record = any(c.record for c in self.configs)
-        for name in FIRST_USE:
-            if name == "pcaimit_flows.recording" and not record:
-                continue
+        for name in warm_up_modules(self.configs):
             with self._importing:
                 if self._stop_imports.is_set():
                     return

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 __all__ = ["EXIT_NOT_RUNNING", "server_command"]
@@ -23,6 +24,12 @@ def server_command(args: argparse.Namespace) -> int:
             if kept.idle_minutes == 0
             else (f"stops after {kept.idle_minutes:g} minutes without a run")
         )
+        outside = os.environ.get("PREFECT_API_URL")
+        if outside:
+            print(
+                f"note: PREFECT_API_URL is set ({outside}): pcaimit run uses that server, not "
+                "this one, until it is unset"
+            )
         print(
             f"{'started' if new else 'already running'}: Prefect server {kept.api_url} "
             f"(pid {kept.pid}, Prefect {kept.prefect}) for the runs in this folder; it {idle}, "
