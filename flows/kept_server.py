@@ -21,7 +21,8 @@ The supervisor stops the server and removes the record:
   (:mod:`pcaimit_flows.server_watchdog`) stops the server within a second.
 
 Nothing here imports Prefect: the command finds the server before it imports anything
-heavy. Process liveness is checked with ``os.kill(pid, 0)`` (POSIX).
+heavy. Process liveness is checked with ``os.kill(pid, 0)`` and the start time in
+``/proc`` (:func:`pcaimit_flows.stale_runs.process_alive`; POSIX).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from pcaimit.errors import InvalidValueError, PcaimitError
 
 from .environment import TemporaryServer, answers, home_log
 from .server_database import prefect_version
+from .stale_runs import process_alive, process_start
 
 __all__ = [
     "DEFAULT_IDLE_MINUTES",
@@ -82,6 +84,9 @@ class KeptServer:
         prefect: the Prefect version the server runs.
         idle_minutes: minutes without a run after which it stops itself (0: never).
         started: when it answered, seconds since the epoch.
+        pid_start: the supervisor's start time in clock ticks since boot
+            (:func:`~pcaimit_flows.stale_runs.process_start`; ``""`` where there is no
+            ``/proc``), so that a reused pid is not taken for it.
     """
 
     pid: int
@@ -90,6 +95,7 @@ class KeptServer:
     prefect: str
     idle_minutes: float
     started: float
+    pid_start: str = ""
 
 
 def record_path() -> Path:
@@ -101,30 +107,11 @@ def _users_dir() -> Path:
     return home_log(_USERS)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    except OSError:
-        return False
-    return True
-
-
-def _is_supervisor(pid: int) -> bool:
-    """Whether ``pid`` is alive and, where ``/proc`` tells, a kept server's supervisor (a
-    record outlives a reboot, and its pid may belong to another process since)."""
-    if not _alive(pid):
-        return False
-    cmdline = Path(f"/proc/{pid}/cmdline")
-    try:
-        return b"pcaimit_flows.kept_server" in cmdline.read_bytes()
-    except FileNotFoundError:
-        return not Path("/proc/self/cmdline").exists()  # no /proc here: trust the pid
-    except OSError:
-        return True
+def _is_supervisor(kept: KeptServer) -> bool:
+    """Whether the record's supervisor still runs: its pid is alive and, where ``/proc``
+    tells, started when the record says (a record outlives a reboot, and its pid may
+    belong to another process since)."""
+    return process_alive(kept.pid, kept.pid_start)
 
 
 def read_record(path: Path | None = None) -> KeptServer | None:
@@ -140,6 +127,7 @@ def read_record(path: Path | None = None) -> KeptServer | None:
             prefect=str(data["prefect"]),
             idle_minutes=float(data["idle_minutes"]),
             started=float(data["started"]),
+            pid_start=str(data.get("pid_start", "")),
         )
     except (OSError, ValueError, KeyError, TypeError):
         return None
@@ -157,7 +145,7 @@ def find_kept_server(*, check: bool = True) -> KeptServer | None:
     if not path.exists():
         return None
     kept = read_record(path)
-    if kept is None or not _is_supervisor(kept.pid):
+    if kept is None or not _is_supervisor(kept):
         with contextlib.suppress(OSError):
             path.unlink()
         return None
@@ -204,7 +192,7 @@ def idle_seconds(users: Path, since: float, now: float) -> float:
                 pid = int(entry.name)
             except ValueError:
                 continue
-            if _alive(pid):
+            if process_alive(pid):
                 return 0.0
             with contextlib.suppress(OSError):
                 entry.unlink()
@@ -239,6 +227,7 @@ def supervise(idle_minutes: float) -> int:
             prefect=prefect_version(),
             idle_minutes=float(idle_minutes),
             started=time.time(),
+            pid_start=process_start(os.getpid()),
         )
         atomic_write_bytes(path, json.dumps(asdict(kept), indent=2).encode())
         users = _users_dir()
@@ -330,14 +319,14 @@ def stop_kept_server(timeout: float = 15.0) -> KeptServer | None:
     """
     path = record_path()
     kept = read_record(path)
-    if kept is None or not _is_supervisor(kept.pid):
+    if kept is None or not _is_supervisor(kept):
         with contextlib.suppress(OSError):
             path.unlink()
         return None
     os.kill(kept.pid, signal.SIGTERM)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if not _alive(kept.pid) or _zombie(kept.pid):
+        if not process_alive(kept.pid) or _zombie(kept.pid):
             return kept
         time.sleep(0.05)
     with contextlib.suppress(ProcessLookupError):

@@ -19,13 +19,21 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from mlflow.tracking import MlflowClient
 
-__all__ = ["HOST_TAG", "PID_TAG", "START_TAG", "mark_stale_runs", "process_alive", "process_tags"]
+__all__ = [
+    "HOST_TAG",
+    "PID_TAG",
+    "START_TAG",
+    "mark_stale_runs",
+    "process_alive",
+    "process_start",
+    "process_tags",
+]
 
 #: Tags of the process that owns a run.
 HOST_TAG, PID_TAG, START_TAG = "pcaimit.host", "pcaimit.pid", "pcaimit.process_start"
 
 
-def _start_time(pid: int) -> str:
+def process_start(pid: int) -> str:
     """Start time of process ``pid`` in clock ticks since boot (``/proc/<pid>/stat`` field
     22), or ``""`` where there is no ``/proc``."""
     try:
@@ -38,7 +46,7 @@ def _start_time(pid: int) -> str:
 def process_tags() -> dict[str, str]:
     """``{HOST_TAG: hostname, PID_TAG: pid, START_TAG: start time}`` of this process."""
     pid = os.getpid()
-    return {HOST_TAG: socket.gethostname(), PID_TAG: str(pid), START_TAG: _start_time(pid)}
+    return {HOST_TAG: socket.gethostname(), PID_TAG: str(pid), START_TAG: process_start(pid)}
 
 
 def process_alive(pid: int, start: str = "") -> bool:
@@ -52,7 +60,7 @@ def process_alive(pid: int, start: str = "") -> bool:
         return False
     except PermissionError:  # it exists, owned by someone else
         pass
-    if start and _start_time(pid) not in ("", start):
+    if start and process_start(pid) not in ("", start):
         return False  # the pid was reused by a newer process
     return True
 

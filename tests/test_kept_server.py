@@ -19,6 +19,7 @@ from pcaimit_flows import kept_server as ks
 from pcaimit_flows.cli import main
 from pcaimit_flows.cli.server_command import EXIT_NOT_RUNNING
 from pcaimit_flows.server_database import prefect_version
+from pcaimit_flows.stale_runs import process_start
 
 from pcaimit.errors import InvalidValueError
 
@@ -90,11 +91,8 @@ def test_in_use_registers_the_run_for_its_duration(home):
 
 @pytest.fixture
 def supervisor():
-    """A live process that looks like a kept server's supervisor (its command line names
-    the module); killed at the end."""
-    proc = subprocess.Popen(
-        [sys.executable, "-c", "import time; time.sleep(120)  # pcaimit_flows.kept_server"]
-    )
+    """A live process in the role of a kept server's supervisor; killed at the end."""
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
     yield proc.pid
     proc.kill()
     proc.wait()
@@ -105,10 +103,13 @@ def test_a_run_finds_only_a_live_answering_server_of_its_prefect_version(home, s
     path = _write_record(home, pid=_dead_pid())
     assert ks.find_kept_server() is None
     assert not path.exists(), "the record of a dead supervisor is removed"
-    if Path("/proc/self/cmdline").exists():
-        path = _write_record(home, pid=os.getpid())  # alive, but not a supervisor
+    if Path("/proc/self/stat").exists():
+        # alive, but started at another time than the record's supervisor: a reused pid
+        path = _write_record(home, pid=supervisor, pid_start="1")
         assert ks.find_kept_server(check=False) is None
         assert not path.exists(), "the record of a reused pid is removed"
+        path = _write_record(home, pid=supervisor, pid_start=process_start(supervisor))
+        assert ks.find_kept_server(check=False) == ks.read_record(path)
     path = _write_record(home, pid=supervisor, prefect="0.0.1")
     assert ks.find_kept_server() is None
     assert path.exists(), "another Prefect version's server is left alone"
