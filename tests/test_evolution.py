@@ -160,6 +160,38 @@ def test_optimisation_lowers_the_cost_from_the_ridge_start(setup):
     assert res.n_evaluations > 1
 
 
+def test_the_start_is_evaluated_once(setup, monkeypatch):
+    """L-BFGS-B's first point is the ridge start that make_offspring has just evaluated:
+    it is not evaluated again (11 % fewer evaluations in the shelf case's evolution)."""
+    from pcaimit.evolution.offspring_problem import OffspringProblem
+
+    arm, demos, cs, _config, start = setup
+    pop = Population(demos, (None,) * cs.n_reachable, 0)
+    config = EvolutionConfig(max_iterations=10, peak_mean_tolerance=None)
+    tasks, _ = offspring_tasks(pop, cs, config, arm, start)
+    evaluate = OffspringProblem.cost_and_gradient
+    points: list[np.ndarray] = []
+
+    def counted(self, z, *args, **kwargs):
+        points.append(np.array(z))
+        return evaluate(self, z, *args, **kwargs)
+
+    monkeypatch.setattr(OffspringProblem, "cost_and_gradient", counted)
+    res = make_offspring(tasks[0], config=config, arm=arm, dt=DT)
+    assert res.primitive is not None and res.n_evaluations > 1
+    # the start, then one call per evaluation of the optimiser but its first
+    assert len(points) == res.n_evaluations
+    assert not any(np.array_equal(z, points[0]) for z in points[1:])
+
+    # what makes skipping it exact: an evaluation is a pure function of the point
+    monkeypatch.setattr(OffspringProblem, "cost_and_gradient", evaluate)
+    problem = offspring_problem(tasks[0], config, dt=DT)
+    first, second = (problem.cost_and_gradient(points[0], arm, DT) for _ in range(2))
+    assert first is not None and second is not None
+    assert first[0] == second[0]
+    np.testing.assert_array_equal(first[1], second[1])
+
+
 def test_offspring_gradient_matches_finite_differences(setup):
     arm, demos, cs, config, start = setup
     pop = Population(demos, (None,) * cs.n_reachable, 0)
