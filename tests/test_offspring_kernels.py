@@ -159,7 +159,8 @@ def test_make_offspring_evaluates_through_the_kernel_with_the_same_result(
     arm, tasks = _tasks(setup, config)
     calls = _spy(monkeypatch)
     fused = [make_offspring(t, config=config, arm=arm, dt=DT) for t in tasks[:4]]
-    assert len(calls) == sum(r.n_evaluations + 1 for r in fused if r.reason == "")
+    # the start, then the optimiser's evaluations but its first (the start again, reused)
+    assert len(calls) == sum(max(r.n_evaluations, 1) for r in fused if r.reason == "")
     # the separate steps: the kernel's call replaced by the general path
     monkeypatch.setattr(
         problem_module.OffspringProblem,
