@@ -213,9 +213,11 @@ def make_offspring(
         z[free] = zf
         # L-BFGS-B starts where the start was evaluated (unless z0 is clipped to the
         # bounds or has fixed entries): the same point gives the same evaluation
-        out = start if evaluations == 1 and np.array_equal(z, z0) else None
-        if out is None:
-            out = problem.cost_and_gradient(z, arm, dt)
+        out = (
+            start
+            if evaluations == 1 and np.array_equal(z, z0)
+            else problem.cost_and_gradient(z, arm, dt)
+        )
         if out is None:  # outside the reach or limits: steer back towards z = 0
             return _PENALTY * (1.0 + float(zf @ zf)), 2.0 * _PENALTY * zf
         f, grad, p, q = out
