@@ -133,6 +133,20 @@ def read_record(path: Path | None = None) -> KeptServer | None:
         return None
 
 
+def _live_record() -> KeptServer | None:
+    """The record of :func:`record_path` if its supervisor still runs; else ``None``, and a
+    record that is damaged or names a process that is gone (or a reused pid) is removed."""
+    path = record_path()
+    if not path.exists():
+        return None
+    kept = read_record(path)
+    if kept is None or not _is_supervisor(kept):
+        with contextlib.suppress(OSError):
+            path.unlink()
+        return None
+    return kept
+
+
 def find_kept_server(*, check: bool = True) -> KeptServer | None:
     """The kept server of this Prefect home, if it can serve this process's runs.
 
@@ -141,13 +155,8 @@ def find_kept_server(*, check: bool = True) -> KeptServer | None:
     Prefect version than the one installed here, or (with ``check``) it does not answer
     ``/health`` within a second.
     """
-    path = record_path()
-    if not path.exists():
-        return None
-    kept = read_record(path)
-    if kept is None or not _is_supervisor(kept):
-        with contextlib.suppress(OSError):
-            path.unlink()
+    kept = _live_record()
+    if kept is None:
         return None
     if kept.prefect != prefect_version():
         return None
@@ -317,11 +326,8 @@ def stop_kept_server(timeout: float = 15.0) -> KeptServer | None:
         KeptServerError: its supervisor did not end within ``timeout`` seconds (it was
             then killed, and its server with it by the server's guard).
     """
-    path = record_path()
-    kept = read_record(path)
-    if kept is None or not _is_supervisor(kept):
-        with contextlib.suppress(OSError):
-            path.unlink()
+    kept = _live_record()
+    if kept is None:
         return None
     os.kill(kept.pid, signal.SIGTERM)
     deadline = time.monotonic() + timeout
@@ -332,7 +338,7 @@ def stop_kept_server(timeout: float = 15.0) -> KeptServer | None:
     with contextlib.suppress(ProcessLookupError):
         os.kill(kept.pid, signal.SIGKILL)
     with contextlib.suppress(OSError):
-        path.unlink()
+        record_path().unlink()
     raise KeptServerError(
         f"the kept Prefect server's supervisor (pid {kept.pid}) did not stop within "
         f"{timeout:.0f} s; it was killed (see {home_log('server.log')})"
