@@ -11,7 +11,7 @@ peak/mean wrist-speed guard. Median over offspring and repeats, both implementat
 Part 2, the library evolution of the case (``pcaimit.case_study.evolve_case``, as
 ``python -m pcaimit.case_study`` runs it), wall time per implementation, ``--runs``
 alternating runs each; with ``--workers 2`` through a process pool (one BLAS thread per
-worker, as the command line's). Also checks that the
+worker) and, compiled, through a thread pool (as the command line's). Also checks that the
 two implementations give the same final population (costs to 1e-9 relative) or says how
 they differ.
 
@@ -21,11 +21,12 @@ they differ.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -102,39 +103,59 @@ def objective_table(setup: Any, config: EvolutionConfig, arm: Arm, repeats: int)
 
 
 def evolution_table(setup: Any, config: EvolutionConfig, arm: Arm, workers: int, runs: int) -> None:
-    walls: dict[str, list[float]] = {i: [] for i in IMPLEMENTATIONS}
-    finals: dict[str, np.ndarray] = {}
+    pools = ("processes", "threads") if workers > 1 else ("one process",)
+    # not the numpy path in threads: it holds the GIL, so that is one process's time
+    variants = [
+        (impl, pool)
+        for impl in IMPLEMENTATIONS
+        for pool in pools
+        if (impl, pool) != ("numpy", "threads")
+    ]
+    walls: dict[tuple[str, str], list[float]] = {v: [] for v in variants}
+    finals: dict[tuple[str, str], np.ndarray] = {}
     for _ in range(runs):
-        for impl in IMPLEMENTATIONS:
+        for impl, pool in variants:
             os.environ["PCAIMIT_KERNELS"] = impl  # inherited by the pool's processes
             t0 = time.perf_counter()
-            if workers > 1:
+            if pool == "processes":
                 with ProcessPoolExecutor(
                     max_workers=workers, initializer=limit_worker_blas_threads
-                ) as pool:
-                    res = evolve_case(setup, config, arm, map_fn=pool.map)
+                ) as processes:
+                    res = evolve_case(setup, config, arm, map_fn=processes.map)
+            elif pool == "threads":
+                with ThreadPoolExecutor(max_workers=workers) as threads:
+                    res = evolve_case(setup, config, arm, map_fn=threads.map)
             else:
                 res = evolve_case(setup, config, arm)
-            walls[impl].append(time.perf_counter() - t0)
-            finals[impl] = np.array([p.cost for p in res.population.primitives])
+            walls[impl, pool].append(time.perf_counter() - t0)
+            finals[impl, pool] = np.array([p.cost for p in res.population.primitives])
     os.environ.pop("PCAIMIT_KERNELS")
     load = os.getloadavg()[0]
     print(
         f"\nlibrary evolution, case {setup.case}, {workers} worker(s), {runs} run(s) each, "
         f"load average {load:.2f} at the end"
     )
-    print(f"{'implementation':16s} {'median [s]':>11s}  runs [s]")
-    for impl in IMPLEMENTATIONS:
-        runs_s = ", ".join(f"{w:.2f}" for w in walls[impl])
-        print(f"{impl:16s} {statistics.median(walls[impl]):11.2f}  {runs_s}")
-    a, b = finals["numpy"], finals["numba"]
-    if a.shape == b.shape:
-        rel = float(np.max(np.abs(a - b) / np.abs(a)))
-        print(
-            f"final population: {len(a)} primitives in both, largest relative cost difference {rel:.2e}"
-        )
-    else:
-        print(f"final population differs: {len(a)} (numpy) vs {len(b)} (numba) primitives")
+    print(
+        "(the kernels are loaded in this process by part 1: the threads use them, forked\n"
+        " processes inherit them; python -m pcaimit.case_study loads them while it retargets)"
+    )
+    print(f"{'implementation':16s} {'pool':12s} {'median [s]':>11s}  runs [s]")
+    for impl, pool in variants:
+        runs_s = ", ".join(f"{w:.2f}" for w in walls[impl, pool])
+        print(f"{impl:16s} {pool:12s} {statistics.median(walls[impl, pool]):11.2f}  {runs_s}")
+    for first, second in itertools.pairwise(variants):
+        a, b = finals[first], finals[second]
+        name = f"{first[0]} {first[1]} / {second[0]} {second[1]}"
+        if a.shape != b.shape:
+            print(f"final population, {name}: {len(a)} vs {len(b)} primitives")
+        elif np.array_equal(a, b):
+            print(f"final population, {name}: {len(a)} primitives, the same costs bit for bit")
+        else:
+            rel = float(np.max(np.abs(a - b) / np.abs(a)))
+            print(
+                f"final population, {name}: {len(a)} primitives in both, "
+                f"largest relative cost difference {rel:.2e}"
+            )
 
 
 def main() -> None:

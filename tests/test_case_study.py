@@ -67,3 +67,56 @@ def test_outputs_are_written_and_the_database_loads(table, tmp_path):
     assert online["n"] == check["feasible_final"] and online["speed_peaks_median"] >= 1
     text = chapter4_table([table])
     assert "demonstrations (table)" in text and "| 16     | 16" in text
+
+
+def test_the_command_retargets_in_processes_and_evolves_in_threads(table, tmp_path):
+    """``python -m pcaimit.case_study --workers 2``: the same case as :func:`run_case` in
+    one thread (the database byte for byte), retargeted by worker processes, the
+    offspring computed by threads of this process after a thread loaded their kernels."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from unittest import mock
+
+    from pcaimit.case_study import __main__ as command
+    from pcaimit.robot import Arm
+
+    config = EvolutionConfig(max_generations=2, max_iterations=3)
+    maps: dict[str, object] = {}
+    loaded: list[object] = []
+
+    def run_case_spy(case, **kwargs):
+        maps.update(kwargs)
+        return run_case(case, **kwargs)
+
+    def load_spy(arm):
+        loaded.append(arm)
+        return True
+
+    arm = Arm.default()
+    with (
+        mock.patch.object(command, "run_case", run_case_spy),
+        mock.patch.object(command, "load_offspring_kernels", load_spy),
+    ):
+        two = command._run_case_on_workers("table", 2, arm=arm, config=config)
+    assert isinstance(maps["map_fn"].__self__, ProcessPoolExecutor)
+    assert isinstance(maps["offspring_map_fn"].__self__, ThreadPoolExecutor)
+    assert loaded == [arm]
+    two.database.save(tmp_path / "two.npz")
+    table.database.save(tmp_path / "one.npz")
+    assert (tmp_path / "two.npz").read_bytes() == (tmp_path / "one.npz").read_bytes()
+
+
+def test_the_command_evolves_in_processes_on_the_numpy_path(monkeypatch):
+    """Without the compiled kernels the objective holds the GIL: the offspring go to the
+    worker processes, and no kernel is loaded."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pcaimit.case_study import __main__ as command
+    from pcaimit.robot import Arm
+
+    seen: dict[str, object] = {}
+    monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
+    monkeypatch.setattr(command, "run_case", lambda case, **kwargs: seen.update(kwargs))
+    monkeypatch.setattr(command, "load_offspring_kernels", lambda arm: pytest.fail("loaded"))
+    command._run_case_on_workers("table", 2, arm=Arm.default())
+    assert isinstance(seen["map_fn"].__self__, ProcessPoolExecutor)
+    assert "offspring_map_fn" not in seen

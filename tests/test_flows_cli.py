@@ -333,6 +333,26 @@ def test_what_is_imported_ahead_depends_on_whether_the_run_will_compute(tmp_path
     assert warm_up_modules([fresh, again]) == [*EVERY_RUN, *COMPUTING]
 
 
+def test_the_warm_up_loads_the_offspring_kernels_only_for_a_run_that_computes(
+    tmp_path, monkeypatch
+):
+    from pcaimit_flows.cli.run_command import _WarmUp
+    from pcaimit_flows.config import PipelineConfig
+
+    import pcaimit.evolution.offspring as offspring
+    import pcaimit.robot.load_kernels as robot_kernels
+
+    loaded: list[str] = []
+    monkeypatch.setattr(offspring, "load_offspring_kernels", lambda arm: loaded.append("all"))
+    monkeypatch.setattr(robot_kernels, "load_kernels", lambda arm: loaded.append("robot"))
+    store = tmp_path / "results"
+    _WarmUp([PipelineConfig(case="table", store=store)], imports=False).run()
+    store.mkdir()
+    (store / "a-record").write_text("{}")
+    _WarmUp([PipelineConfig(case="table", store=store)], imports=False).run()
+    assert loaded == ["all", "robot"]
+
+
 def test_fingerprint_is_content_not_layout():
     from functools import partial
 

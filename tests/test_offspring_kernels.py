@@ -14,6 +14,7 @@ import threading
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
+import numba
 import numpy as np
 import pytest
 from test_evolution import DT, setup  # noqa: F401  (the fixture, by its name)
@@ -25,6 +26,7 @@ from pcaimit.evolution import (
     EvolutionConfig,
     Population,
     evolve,
+    load_offspring_kernels,
     make_offspring,
     offspring_tasks,
 )
@@ -33,6 +35,7 @@ from pcaimit.evolution import offspring_problem as problem_module
 from pcaimit.evolution.offspring import _peak_mean, offspring_problem
 from pcaimit.evolution.thesis_offspring import thesis_problem
 from pcaimit.human_likeness import peak_mean_speed, wrist_speed
+from pcaimit.robot import Arm
 
 
 def _two_lane_dot(a, b) -> float:
@@ -174,6 +177,49 @@ def test_make_offspring_evaluates_through_the_kernel_with_the_same_result(
         if a.primitive is not None:
             assert a.primitive.cost == b.primitive.cost
             assert np.array_equal(a.primitive.q, b.primitive.q)
+
+
+def _argument_types(monkeypatch, name):
+    """The numba types of every call of the kernel ``name`` from now on."""
+    seen: list[tuple] = []
+    original = getattr(kernels, name)
+
+    def spy(*args):
+        seen.append(tuple(numba.typeof(a) for a in args))
+        return original(*args)
+
+    monkeypatch.setattr(kernels, name, spy)
+    return seen
+
+
+@pytest.mark.parametrize("name", ["default", "thesis"])
+def test_load_offspring_kernels_loads_what_an_offspring_calls(
+    setup,  # noqa: F811
+    monkeypatch,
+    name,
+):
+    """The kernels loaded ahead of time are called with the types (layouts included) a
+    real offspring calls them with, so its first call loads nothing more."""
+    config = CONFIGS.get(name) or EvolutionConfig(method="thesis", max_iterations=4)
+    arm, tasks = _tasks(setup, config)
+    objective = _argument_types(monkeypatch, "offspring_cost_gradient")
+    speed = _argument_types(monkeypatch, "peak_mean_wrist_speed")
+    assert load_offspring_kernels(arm) is True
+    loaded = set(objective), set(speed)
+    assert all(loaded)
+    objective.clear()
+    speed.clear()
+    for task in tasks[:3]:
+        make_offspring(task, config=config, arm=arm, dt=DT)
+    assert objective and set(objective) <= loaded[0]
+    assert set(speed) <= loaded[1]
+
+
+def test_load_offspring_kernels_loads_nothing_on_the_numpy_path(monkeypatch):
+    monkeypatch.setenv("PCAIMIT_KERNELS", "numpy")
+    objective = _argument_types(monkeypatch, "offspring_cost_gradient")
+    assert load_offspring_kernels(Arm.default()) is False
+    assert objective == []
 
 
 def test_numpy_kernels_never_call_the_compiled_objective(setup, monkeypatch):  # noqa: F811

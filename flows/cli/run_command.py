@@ -322,7 +322,9 @@ def warm_up_modules(configs: list[Any]) -> list[str]:
 
 class _WarmUp(threading.Thread):
     """Loads the compiled kernels of the runs' arms
-    (:func:`pcaimit.robot.load_kernels.load_kernels`); then, while a temporary server is
+    (:func:`pcaimit.robot.load_kernels.load_kernels`, and for a run that will compute those
+    of the offspring too, :func:`pcaimit.evolution.offspring.load_offspring_kernels`);
+    then, while a temporary server is
     still booting, imports :data:`EVERY_RUN` and, for a run that will compute
     (:func:`_computes`), :data:`COMPUTING`, one by one: this process has nothing else to
     do then, and each of those imports held the GIL in the flow. :meth:`server_ready`
@@ -339,11 +341,13 @@ class _WarmUp(threading.Thread):
         self._importing = threading.Lock()
 
     def run(self) -> None:
+        from pcaimit.evolution.offspring import load_offspring_kernels
         from pcaimit.robot.load_kernels import load_kernels
 
         for cfg in self.configs:
+            load = load_offspring_kernels if _computes(cfg) else load_kernels
             with contextlib.suppress(Exception):
-                load_kernels(cfg.robot.build())
+                load(cfg.robot.build())
         if not self.imports:
             return
         for name in warm_up_modules(self.configs):

@@ -14,19 +14,24 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 from pcaimit.atomic_write import atomic_write_bytes, staged_directory
 from pcaimit.blas_threads import limit_worker_blas_threads
 from pcaimit.case_study.chapter4 import chapter4_table
 from pcaimit.case_study.outputs import write_case_outputs
+from pcaimit.case_study.result import CaseStudyResult
 from pcaimit.case_study.steps import run_case
 from pcaimit.evolution import EvolutionConfig, GenerationReport, Population
+from pcaimit.evolution.offspring import load_offspring_kernels
 from pcaimit.retargeting import RetargetConfig
 from pcaimit.robot import Arm, bundled_arms
 from pcaimit.robot.bundled_arms import bundled_arm
+from pcaimit.robot.compiled_kernels import backend
 from pcaimit.workspace import case_names
 
 
@@ -43,13 +48,39 @@ def _progress(case: str) -> Callable[[GenerationReport, Population], None]:
     return progress
 
 
+def _run_case_on_workers(case: str, workers: int, *, arm: Arm, **kwargs: Any) -> CaseStudyResult:
+    """:func:`run_case` on ``workers`` cores (1: in this thread alone).
+
+    The retargeting (Python-bound Eq. A.1 minimisations) runs in worker processes. With the
+    compiled kernels in use the offspring run in threads of this process instead: their
+    objective releases the GIL, the tasks and results are not pickled, and the kernels are
+    loaded once, by a thread while the demonstrations are read and retargeted, instead of
+    by each worker process at its first offspring (about 1 s each; shelf case, 2 workers:
+    evolution 3.3-3.6 s and whole case 4.3-4.6 s, against 3.7-5.9 s and 4.7-6.1 s with the
+    offspring in the processes; the same database). The processes are started before that
+    thread, so that no process is forked while it imports.
+    """
+    if workers <= 1:
+        return run_case(case, arm=arm, **kwargs)
+    with ProcessPoolExecutor(max_workers=workers, initializer=limit_worker_blas_threads) as pool:
+        if backend() != "numba":  # the numpy path holds the GIL: offspring in processes
+            return run_case(case, arm=arm, map_fn=pool.map, **kwargs)
+        pool.submit(os.getpid).result()  # starts the processes (with fork: all of them)
+        with ThreadPoolExecutor(max_workers=workers) as threads:
+            threads.submit(load_offspring_kernels, arm)  # an error is the evolution's to raise
+            return run_case(case, arm=arm, map_fn=pool.map, offspring_map_fn=threads.map, **kwargs)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the case studies, print the table, write databases and figures."""
     parser = argparse.ArgumentParser(prog="python -m pcaimit.case_study", description=__doc__)
     parser.add_argument("--case", nargs="+", default=["table", "shelf"], choices=case_names())
     parser.add_argument("--out", type=Path, default=Path("runs"))
     parser.add_argument(
-        "--workers", type=int, default=2, help="processes for the offspring (1: none)"
+        "--workers",
+        type=int,
+        default=2,
+        help="cores: processes for the retargeting, threads for the offspring (1: none)",
     )
     parser.add_argument("--max-generations", type=int, default=EvolutionConfig().max_generations)
     parser.add_argument(
@@ -72,26 +103,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = []
     for case in args.case:
         print(f"[{case}] retargeting, evolving, exporting ...", flush=True)
-        if args.workers > 1:
-            with ProcessPoolExecutor(
-                max_workers=args.workers, initializer=limit_worker_blas_threads
-            ) as pool:
-                res = run_case(
-                    case,
-                    arm=arm,
-                    config=config,
-                    retargeting=retargeting,
-                    map_fn=pool.map,
-                    on_generation=_progress(case),
-                )
-        else:
-            res = run_case(
-                case,
-                arm=arm,
-                config=config,
-                retargeting=retargeting,
-                on_generation=_progress(case),
-            )
+        res = _run_case_on_workers(
+            case,
+            args.workers,
+            arm=arm,
+            config=config,
+            retargeting=retargeting,
+            on_generation=_progress(case),
+        )
         results.append(res)
         with staged_directory(args.out / case) as staging:
             outputs = write_case_outputs(res, staging)

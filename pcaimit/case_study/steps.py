@@ -138,6 +138,7 @@ def run_case(
     retargeting: RetargetConfig | None = None,
     online: OnlineSettings | None = None,
     map_fn: Mapper | None = None,
+    offspring_map_fn: MapFunction | None = None,
     on_generation: GenerationCallback | None = None,
 ) -> CaseStudyResult:
     """Run one case study end to end (ingestion, evolution, export).
@@ -152,8 +153,14 @@ def run_case(
         marker_map: labels of the five arm points in the files.
         retargeting: retargeting settings; default ``RetargetConfig()``.
         online: settings of the exported database's online generation.
-        map_fn: ``map``-like callable for the retargeting and the offspring of a
-            generation (``ProcessPoolExecutor.map``).
+        map_fn: ``map``-like callable for the retargeting and, unless
+            ``offspring_map_fn`` is given, the offspring of a generation
+            (``ProcessPoolExecutor.map``).
+        offspring_map_fn: ``map``-like callable for the offspring of a generation; default
+            ``map_fn``. With the compiled kernels in use, a ``ThreadPoolExecutor``'s is the
+            faster on one machine: the objective releases the GIL, and the kernels are
+            loaded once instead of once per worker process (``python -m
+            pcaimit.case_study`` retargets in processes and evolves in threads).
         on_generation: called after every generation.
     """
     arm = Arm.default() if arm is None else arm
@@ -168,7 +175,13 @@ def run_case(
     )
     setup = set_up_case(name, workspace, demos, arm)
     t1 = time.perf_counter()
-    evolution = evolve_case(setup, config, arm, map_fn=map_fn, on_generation=on_generation)
+    evolution = evolve_case(
+        setup,
+        config,
+        arm,
+        map_fn=map_fn if offspring_map_fn is None else offspring_map_fn,
+        on_generation=on_generation,
+    )
     t2 = time.perf_counter()
     database = export_database(setup, config, evolution, arm, online=online)
     t3 = time.perf_counter()

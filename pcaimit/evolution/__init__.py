@@ -31,7 +31,12 @@ if TYPE_CHECKING:
         select_survivors,
         termination_reason,
     )
-    from pcaimit.evolution.offspring import OffspringResult, OffspringTask, make_offspring
+    from pcaimit.evolution.offspring import (
+        OffspringResult,
+        OffspringTask,
+        load_offspring_kernels,
+        make_offspring,
+    )
     from pcaimit.evolution.population import Population, Primitive
 
 #: Where each name lives: imported on first use (PEP 562), so that reading the settings
@@ -54,7 +59,10 @@ _HOME = {
         ),
         "generation",
     ),
-    **dict.fromkeys(("OffspringResult", "OffspringTask", "make_offspring"), "offspring"),
+    **dict.fromkeys(
+        ("OffspringResult", "OffspringTask", "load_offspring_kernels", "make_offspring"),
+        "offspring",
+    ),
     **dict.fromkeys(("Population", "Primitive"), "population"),
 }
 
@@ -83,6 +91,7 @@ __all__ = [
     "Primitive",
     "evolve",
     "evolve_generation",
+    "load_offspring_kernels",
     "make_offspring",
     "offspring_tasks",
     "select_survivors",

@@ -30,6 +30,7 @@ returned.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,6 +60,7 @@ __all__ = [
     "OffspringProblem",
     "OffspringResult",
     "OffspringTask",
+    "load_offspring_kernels",
     "make_offspring",
     "offspring_problem",
 ]
@@ -132,7 +134,8 @@ def offspring_problem(
     b = np.stack([task.start, task.target, np.zeros(n_dims), np.zeros(n_dims)], axis=1)
     # initial coefficients: ridge solution, Eq. 2.10 (the offset gamma_5 starts at 0)
     G = ridge_gain(boundary_matrix(C, m), config.lam)  # (n_dims, m + 1, 4)
-    gamma0 = np.einsum("kij,kj->ki", G, b - (L @ mean).T)[:, :m]
+    # C-contiguous, as the thesis construction's: the layout load_offspring_kernels loads
+    gamma0 = np.ascontiguousarray(np.einsum("kij,kj->ki", G, b - (L @ mean).T)[:, :m])
     CT = np.swapaxes(C, 1, 2)  # (n_dims, n_steps, m)
     B = CT - K @ (L @ CT)  # Hermite-corrected: L @ B = 0, boundary values unaffected
     p_base = mean + K @ (b.T - L @ mean)  # L @ p_base = b
@@ -148,6 +151,40 @@ def offspring_problem(
     sigma = np.array([config.sigma_position] * 3 + [config.sigma_angle], dtype=np.float64)
     sigma = np.where(fit.explained_variance_ratio > 0, sigma[:n_dims], 0.0)
     return OffspringProblem(gamma0=gamma0, sigma=sigma, B=B, p_base=p_base)
+
+
+def load_offspring_kernels(arm: Arm) -> bool:
+    """Load the compiled kernels :func:`make_offspring` uses on ``arm``, before the first
+    offspring needs them: those of :func:`pcaimit.robot.load_kernels.load_kernels`, the
+    fused objective (:func:`pcaimit.evolution.offspring_kernels.offspring_cost_gradient`)
+    and the wrist-speed guard, each called once on a trajectory of five samples resting at
+    ``arm``'s rest posture. numba loads a kernel from its on-disk cache on its first call
+    (0.6-0.9 s for all of them on the 2-core machine, the fused objective 0.1 s of it), so
+    a caller with a core to spare, e.g. a thread while the demonstrations are read and
+    retargeted, takes that out of the evolution.
+
+    Returns:
+        ``True`` if the compiled kernels are in use
+        (:func:`pcaimit.robot.compiled_kernels.backend`), ``False`` (nothing loaded) if the
+        numpy path is.
+    """
+    from pcaimit.robot.load_kernels import load_kernels
+
+    if not load_kernels(arm):
+        return False
+    dt = 0.01
+    p_base = np.tile(arm.augmented(arm.rest_posture), (5, 1))  # (5, 4): at rest
+    n_dims = p_base.shape[1]
+    problem = OffspringProblem(
+        gamma0=np.zeros((n_dims, 1)),
+        sigma=np.ones((n_dims, 1)),
+        B=np.zeros((n_dims, p_base.shape[0], 1)),
+        p_base=p_base,
+    )
+    with contextlib.suppress(PcaimitError):  # a rest posture out of reach: still loaded
+        problem.cost_and_gradient(np.zeros(n_dims), arm, dt)
+    _peak_mean(p_base, dt)
+    return True
 
 
 def _peak_mean(p: NDArray[np.float64], dt: float) -> float:
