@@ -26,6 +26,7 @@ __all__ = [
     "figure_generated_motions",
     "figure_primitives_by_generation",
     "figure_torque_curve",
+    "fixed_margins",
     "plot_generated_motions",
     "plot_primitives_by_generation",
     "plot_torque_curve",
@@ -33,15 +34,54 @@ __all__ = [
 ]
 
 
-def save_figure(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path, *, crop: bool | None = None) -> Path:
     """Save a figure as PNG (110 dpi) atomically; returns ``path``.
 
-    A figure without a layout engine is cropped to its contents (``bbox_inches="tight"``);
-    one with a layout engine (constrained layout) already fits its panels to the figure,
-    and cropping it would cost a second full draw (0.3-0.6 s for a case's 3-D figures).
+    Args:
+        fig: the figure.
+        path: the PNG file.
+        crop: crop the figure to its contents (``bbox_inches="tight"``, which costs one more
+            layout of every artist: 0.2-0.3 s for a case's 3-D figures). Default: only a
+            figure without a layout engine; one with a layout engine (constrained layout)
+            already fits its panels to the figure. A figure placed by
+            :func:`fixed_margins` is not cropped (``False``).
     """
-    tight = "tight" if fig.get_layout_engine() is None else None
+    if crop is None:
+        crop = fig.get_layout_engine() is None
+    tight = "tight" if crop else None
     return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches=tight))
+
+
+def fixed_margins(
+    fig: Figure,
+    nrows: int,
+    ncols: int,
+    *,
+    left: float = 0.65,
+    right: float = 0.25,
+    bottom: float = 0.55,
+    top: float = 0.45,
+    wgap: float = 0.85,
+    hgap: float = 0.85,
+) -> None:
+    """Place the ``nrows x ncols`` panels of ``fig`` with fixed margins and gaps, in [inch].
+
+    Instead of a layout engine: constrained layout measures every label by drawing the
+    figure once more when it is saved (0.4-0.6 s for each of a case's large figures, a
+    third of writing the case's outputs). The defaults leave room for tick labels, an axis
+    label and a title around every panel.
+    """
+    width, height = fig.get_size_inches()
+    panel_w = (width - left - right - wgap * (ncols - 1)) / ncols
+    panel_h = (height - bottom - top - hgap * (nrows - 1)) / nrows
+    fig.subplots_adjust(
+        left=left / width,
+        right=1 - right / width,
+        bottom=bottom / height,
+        top=1 - top / height,
+        wspace=wgap / panel_w,
+        hspace=hgap / panel_h,
+    )
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
@@ -123,8 +163,8 @@ def figure_primitives_by_generation(
     from matplotlib.figure import Figure
 
     n = len(snapshots)
-    # constrained layout keeps tick labels, axis labels and titles of neighbours apart
-    fig = Figure(figsize=(4.4 * (n + 2), 4.6), layout="constrained")
+    fig = Figure(figsize=(4.4 * (n + 2), 4.6))
+    fixed_margins(fig, 1, n + 2, top=0.75 if title else 0.45)
     for i, (gen, P, is_demo) in enumerate(snapshots):
         ax = fig.add_subplot(1, n + 2, i + 1, projection="3d")
         _draw_scene(ax, workspace, workspace.furniture)
@@ -165,7 +205,7 @@ def plot_primitives_by_generation(
     fig = figure_primitives_by_generation(
         snapshots, workspace, condition_xyz, reachable, title=title
     )
-    return save_figure(fig, path)
+    return save_figure(fig, path, crop=False)
 
 
 def figure_torque_curve(
@@ -220,7 +260,8 @@ def figure_generated_motions(
     from matplotlib.patches import Rectangle
     from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(13.5, 4.6 * len(motions)), layout="constrained")
+    fig = Figure(figsize=(13.5, 4.6 * len(motions)))
+    fixed_margins(fig, len(motions), 3)
     for r, m in enumerate(motions):
         frames = np.linspace(0, len(m["wrist"]) - 1, n_poses).round().astype(int)
         # the arm in grey, fading in with time (alpha 0.4 at the start, 1 at the end)
@@ -267,4 +308,5 @@ def plot_generated_motions(
     n_poses: int = 8,
 ) -> Path:
     """:func:`figure_generated_motions` written to the PNG ``path``."""
-    return save_figure(figure_generated_motions(motions, workspace, n_poses=n_poses), path)
+    fig = figure_generated_motions(motions, workspace, n_poses=n_poses)
+    return save_figure(fig, path, crop=False)

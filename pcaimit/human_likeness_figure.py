@@ -46,7 +46,10 @@ def human_likeness_figure(
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(15, 3.2), layout="constrained")
+    from pcaimit.figures import fixed_margins
+
+    fig = Figure(figsize=(15, 3.2))
+    fixed_margins(fig, 1, 1 + len(_PANELS), left=0.6, bottom=0.5, top=0.35)
     axes = fig.subplots(1, 1 + len(_PANELS))
     for label, curve in torque.items():
         axes[0].plot(range(len(curve)), curve, marker="o", label=label)

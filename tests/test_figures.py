@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -95,3 +96,63 @@ def test_no_pyplot_and_no_backend_switch(tmp_path: Path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["svg", "False"]
     assert (tmp_path / "x.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def _panel_boxes(fig: Figure) -> list[object]:
+    """Each panel's extent with its tick labels, axis labels and title, in pixels."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    return [ax.get_tightbbox(renderer) for ax in fig.axes]
+
+
+def _fixed_margin_figures() -> dict[str, Figure]:
+    from pcaimit.human_likeness import human_likeness
+    from pcaimit.human_likeness_figure import human_likeness_figure
+
+    rng = np.random.default_rng(5)
+    t = np.linspace(0.0, 1.0, 101)[:, None]
+    paths = 0.3 * (10 * t**3 - 15 * t**4 + 6 * t**5) * np.ones((1, 4))
+    summary = human_likeness(np.stack([paths, paths + 0.01 * np.sin(20 * t)]), 0.01).summary()
+    return {
+        "primitives": figures.figure_primitives_by_generation(
+            _snapshots(rng),
+            _workspace(),
+            rng.uniform(size=(6, 3)),
+            np.ones(6, bool),
+            title="case table: demonstrations, offspring, condition sets",
+        ),
+        "generated": figures.figure_generated_motions([_motion(rng), _motion(rng)], _workspace()),
+        "human-likeness": human_likeness_figure(
+            {"table": [62.3, 60.1, 58.0]},
+            {"table": [summary, summary]},
+            demonstrations={"table": summary},
+            online={"table": summary},
+        ),
+    }
+
+
+@pytest.mark.parametrize("name", ["primitives", "generated", "human-likeness"])
+def test_fixed_margins_keep_every_label_inside_and_apart(name):
+    """Without a layout engine, the margins and gaps of :func:`figures.fixed_margins` still
+    keep each panel's labels and title inside the figure and off its neighbours'."""
+    fig = _fixed_margin_figures()[name]
+    assert fig.get_layout_engine() is None
+    width, height = fig.bbox.width, fig.bbox.height
+    boxes = _panel_boxes(fig)
+    for box in boxes:
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height, box
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            overlap_w = min(a.x1, b.x1) - max(a.x0, b.x0)
+            overlap_h = min(a.y1, b.y1) - max(a.y0, b.y0)
+            assert overlap_w <= 0 or overlap_h <= 0, (name, a, b)
+
+
+def test_fixed_margins_fail_when_the_gaps_are_gone():
+    """The check above can fail: with no gaps between panels the labels collide."""
+    fig = _fixed_margin_figures()["human-likeness"]
+    figures.fixed_margins(fig, 1, 5, wgap=0.0)
+    boxes = _panel_boxes(fig)
+    assert any(min(a.x1, b.x1) > max(a.x0, b.x0) for a, b in itertools.pairwise(boxes))
