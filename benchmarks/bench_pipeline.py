@@ -2,8 +2,9 @@
 
 For each case, ``--repeats`` times in turn (so that the three share the machine's load):
 
-- *library*: ``python -m pcaimit.case_study --case C --out runs`` (2 worker processes,
-  the same demonstrations, evolution, database and figures, no Prefect, MLflow or Rerun);
+- *library*: ``python -m pcaimit.case_study --case C --out runs`` (2 workers: processes
+  to retarget, threads for the offspring; the same demonstrations, evolution, database
+  and figures, no Prefect, MLflow or Rerun);
 - *first*: ``pcaimit run --case C`` in a fresh temporary folder (empty task cache, new
   MLflow store, its own temporary Prefect server) with an empty user cache
   (``PCAIMIT_CACHE_DIR``): its server creates and migrates a new database, as on the
@@ -20,7 +21,8 @@ For each case, ``--repeats`` times in turn (so that the three share the machine'
 
 Every command runs as a child of this process, with its output read line by line: the
 time of its first line is the "first line" column. Prints the medians and the ratios
-(pipeline / library, cached / cold), with the load average before and after.
+(pipeline / library, cached / cold), with the load average before and after, and whether
+the packages' bytecode is there (:func:`bytecode_state`).
 
     python benchmarks/bench_pipeline.py [--cases table shelf] [--repeats 3]
         [--task-runner threads] [--no-kept] [-- extra pcaimit run arguments]
@@ -48,6 +50,23 @@ class Timed:
     wall: float
     first_line: float
     cpu: float = float("nan")
+
+
+def bytecode_state() -> str:
+    """Whether the commands find pcaimit's and pcaimit_flows' modules compiled: a process
+    that imports them from source compiles them each time, 0.7-1 s of every command on
+    the 2-core machine (an editable install with ``PYTHONDONTWRITEBYTECODE`` set never
+    writes the ``.pyc`` files; an installed wheel has them)."""
+    import importlib.util
+
+    import pcaimit_flows
+
+    import pcaimit
+
+    files = [Path(m.__file__) for m in (pcaimit, pcaimit_flows) if m.__file__]
+    compiled = all(Path(importlib.util.cache_from_source(str(f))).is_file() for f in files)
+    writes = "not written (PYTHONDONTWRITEBYTECODE)" if sys.flags.dont_write_bytecode else "written"
+    return f"bytecode of pcaimit and pcaimit_flows: {'present' if compiled else 'absent'}, {writes}"
 
 
 def timed(argv: list[str], cwd: Path, env_extra: dict[str, str] | None = None) -> Timed:
@@ -98,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     py = sys.executable
     print(f"load average before: {load()}  ({os.cpu_count()} cores)", flush=True)
+    print(bytecode_state(), flush=True)
     rows = []
     for case in args.cases:
         kinds = ("library", "first", "cold", "cached")
