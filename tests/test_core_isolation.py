@@ -51,3 +51,23 @@ def test_the_evolution_settings_load_without_the_optimiser():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True", "True", "True"], out.stdout + out.stderr
+
+
+def test_reading_capture_files_imports_scipy_interpolate_only_at_a_gap(tmp_path):
+    """The marker readers and the gap filling load without scipy.interpolate (0.5-0.8 s;
+    the tracking process imports them to unpickle a marker map, a cached run reads
+    gap-free files); it is imported when a gap is filled, and then fills it."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "import pcaimit.case_study, pcaimit.mocap\n"
+        "from pcaimit.mocap.gap_filling import fill_gaps\n"
+        "from pcaimit.mocap.marker_set import MarkerSet\n"
+        "print('scipy.interpolate' in sys.modules)\n"
+        "xyz = np.tile(np.arange(10.0)[:, None, None], (1, 1, 3))\n"
+        "xyz[4] = np.nan\n"
+        "filled = fill_gaps(MarkerSet(('m',), xyz, 100.0))\n"
+        "print('scipy.interpolate' in sys.modules, float(filled.positions[4, 0, 0]))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.split() == ["False", "True", "4.0"], out.stdout + out.stderr

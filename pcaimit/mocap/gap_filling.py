@@ -20,14 +20,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 
 from pcaimit.errors import InvalidValueError, MarkerGapError
 from pcaimit.mocap.marker_set import MarkerSet
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 __all__ = ["Gap", "fill_gaps", "find_gaps"]
 
@@ -179,5 +181,10 @@ def fill_gaps(
 
 
 def _spline(t: NDArray[np.int_], y: NDArray[np.float64]) -> CubicSpline:
-    """Interpolating cubic spline through the seen samples (natural, i.e. linear, for 2-3)."""
+    """Interpolating cubic spline through the seen samples (natural, i.e. linear, for 2-3).
+
+    scipy.interpolate is imported here, at the first gap: it takes 0.5-0.8 s, and a reader
+    of gap-free files, or a process that only unpickles a marker map, never needs it."""
+    from scipy.interpolate import CubicSpline
+
     return CubicSpline(t, y, axis=0, bc_type="not-a-knot" if len(t) >= 4 else "natural")
