@@ -55,10 +55,11 @@ def _run_case_on_workers(case: str, workers: int, *, arm: Arm, **kwargs: Any) ->
     compiled kernels in use the offspring run in threads of this process instead: their
     objective releases the GIL, the tasks and results are not pickled, and the kernels are
     loaded once, by a thread while the demonstrations are read and retargeted, instead of
-    by each worker process at its first offspring (about 1 s each; shelf case, 2 workers:
-    evolution 3.3-3.6 s and whole case 4.3-4.6 s, against 3.7-5.9 s and 4.7-6.1 s with the
-    offspring in the processes; the same database). The processes are started before that
-    thread, so that no process is forked while it imports.
+    by each worker process at its first offspring (about 1.5 s of CPU each). Shelf case, 2
+    workers, eight rounds alternating with the offspring in the processes: evolution 4.15
+    against 4.65 s, the whole command 11.25 against 12.85 s (medians), the same database.
+    The processes are started before that thread, so that no process is forked while it
+    imports.
     """
     if workers <= 1:
         return run_case(case, arm=arm, **kwargs)
