@@ -34,21 +34,15 @@ __all__ = [
 ]
 
 
-def save_figure(fig: Figure, path: Path, *, crop: bool | None = None) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
     """Save a figure as PNG (110 dpi) atomically; returns ``path``.
 
-    Args:
-        fig: the figure.
-        path: the PNG file.
-        crop: crop the figure to its contents (``bbox_inches="tight"``, which costs one more
-            layout of every artist: 0.2-0.3 s for a case's 3-D figures). Default: only a
-            figure without a layout engine; one with a layout engine (constrained layout)
-            already fits its panels to the figure. A figure placed by
-            :func:`fixed_margins` is not cropped (``False``).
+    A figure without a layout engine is cropped to its contents (``bbox_inches="tight"``);
+    one with a layout engine (constrained layout, or the placeholder of
+    :func:`fixed_margins`) already fits its panels to the figure, and cropping it would
+    cost one more layout of every artist (0.2-0.3 s for a case's 3-D figures).
     """
-    if crop is None:
-        crop = fig.get_layout_engine() is None
-    tight = "tight" if crop else None
+    tight = "tight" if fig.get_layout_engine() is None else None
     return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches=tight))
 
 
@@ -69,8 +63,12 @@ def fixed_margins(
     Instead of a layout engine: constrained layout measures every label by drawing the
     figure once more when it is saved (0.4-0.6 s for each of a case's large figures, a
     third of writing the case's outputs). The defaults leave room for tick labels, an axis
-    label and a title around every panel.
+    label and a title around every panel. The figure gets matplotlib's
+    ``PlaceHolderLayoutEngine``, which moves nothing but marks it as laid out, so that
+    :func:`save_figure` does not crop it.
     """
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
     width, height = fig.get_size_inches()
     panel_w = (width - left - right - wgap * (ncols - 1)) / ncols
     panel_h = (height - bottom - top - hgap * (nrows - 1)) / nrows
@@ -82,6 +80,7 @@ def fixed_margins(
         wspace=wgap / panel_w,
         hspace=hgap / panel_h,
     )
+    fig.set_layout_engine(PlaceHolderLayoutEngine(adjust_compatible=True, colorbar_gridspec=True))
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:
@@ -205,7 +204,7 @@ def plot_primitives_by_generation(
     fig = figure_primitives_by_generation(
         snapshots, workspace, condition_xyz, reachable, title=title
     )
-    return save_figure(fig, path, crop=False)
+    return save_figure(fig, path)
 
 
 def figure_torque_curve(
@@ -308,5 +307,4 @@ def plot_generated_motions(
     n_poses: int = 8,
 ) -> Path:
     """:func:`figure_generated_motions` written to the PNG ``path``."""
-    fig = figure_generated_motions(motions, workspace, n_poses=n_poses)
-    return save_figure(fig, path, crop=False)
+    return save_figure(figure_generated_motions(motions, workspace, n_poses=n_poses), path)

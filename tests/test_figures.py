@@ -138,7 +138,9 @@ def test_fixed_margins_keep_every_label_inside_and_apart(name):
     """Without a layout engine, the margins and gaps of :func:`figures.fixed_margins` still
     keep each panel's labels and title inside the figure and off its neighbours'."""
     fig = _fixed_margin_figures()[name]
-    assert fig.get_layout_engine() is None
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    assert isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine)
     width, height = fig.bbox.width, fig.bbox.height
     boxes = _panel_boxes(fig)
     for box in boxes:

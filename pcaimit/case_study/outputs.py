@@ -138,7 +138,7 @@ def write_case_outputs(
         demonstrations={result.case: demonstrations},
         online={result.case: check.human_likeness},
     )
-    written.append(save_figure(figure, out_dir / "fig4_3_human_likeness.png", crop=False))
+    written.append(save_figure(figure, out_dir / "fig4_3_human_likeness.png"))
     db = result.database
     motions = []
     for x in random_targets(result, 2, np.random.default_rng(1)):
