@@ -9,6 +9,7 @@ matplotlib is imported inside the functions, so importing pcaimit does not need 
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,6 +28,7 @@ __all__ = [
     "figure_primitives_by_generation",
     "figure_torque_curve",
     "fixed_margins",
+    "has_fixed_margins",
     "plot_generated_motions",
     "plot_primitives_by_generation",
     "plot_torque_curve",
@@ -34,15 +36,28 @@ __all__ = [
 ]
 
 
+#: The figures :func:`fixed_margins` placed (held weakly: a closed figure leaves the set).
+_FIXED_MARGINS: weakref.WeakSet[Figure] = weakref.WeakSet()
+
+
+def has_fixed_margins(fig: Figure) -> bool:
+    """Whether :func:`fixed_margins` placed the panels of ``fig``."""
+    return fig in _FIXED_MARGINS
+
+
 def save_figure(fig: Figure, path: Path) -> Path:
     """Save a figure as PNG (110 dpi) atomically; returns ``path``.
 
-    A figure without a layout engine is cropped to its contents (``bbox_inches="tight"``);
-    one with a layout engine (constrained layout, or the placeholder of
-    :func:`fixed_margins`) already fits its panels to the figure, and cropping it would
-    cost one more layout of every artist (0.2-0.3 s for a case's 3-D figures).
+    A figure placed by :func:`fixed_margins` is saved as it is, drawn once. Any other
+    figure is cropped to its contents (``bbox_inches="tight"``), unless it has a layout
+    engine (constrained layout), which already fits its panels to the figure. Cropping,
+    and a layout engine, each cost matplotlib one more layout of every artist before the
+    drawing (0.2-0.5 s for each of a case's 3-D figures).
     """
-    tight = "tight" if fig.get_layout_engine() is None else None
+    if has_fixed_margins(fig) or fig.get_layout_engine() is not None:
+        tight = None
+    else:
+        tight = "tight"
     return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches=tight))
 
 
@@ -63,12 +78,11 @@ def fixed_margins(
     Instead of a layout engine: constrained layout measures every label by drawing the
     figure once more when it is saved (0.4-0.6 s for each of a case's large figures, a
     third of writing the case's outputs). The defaults leave room for tick labels, an axis
-    label and a title around every panel. The figure gets matplotlib's
-    ``PlaceHolderLayoutEngine``, which moves nothing but marks it as laid out, so that
-    :func:`save_figure` does not crop it.
+    label and a title around every panel. The figure gets no layout engine, not even
+    matplotlib's ``PlaceHolderLayoutEngine``: ``savefig`` lays out every artist once more
+    before drawing a figure that has one. :func:`save_figure` knows the figure
+    (:func:`has_fixed_margins`) and does not crop it.
     """
-    from matplotlib.layout_engine import PlaceHolderLayoutEngine
-
     width, height = fig.get_size_inches()
     panel_w = (width - left - right - wgap * (ncols - 1)) / ncols
     panel_h = (height - bottom - top - hgap * (nrows - 1)) / nrows
@@ -80,7 +94,7 @@ def fixed_margins(
         wspace=wgap / panel_w,
         hspace=hgap / panel_h,
     )
-    fig.set_layout_engine(PlaceHolderLayoutEngine(adjust_compatible=True, colorbar_gridspec=True))
+    _FIXED_MARGINS.add(fig)
 
 
 def _box_edges(lower: Sequence[float], upper: Sequence[float]) -> list[NDArray[np.float64]]:

@@ -138,9 +138,7 @@ def test_fixed_margins_keep_every_label_inside_and_apart(name):
     """Without a layout engine, the margins and gaps of :func:`figures.fixed_margins` still
     keep each panel's labels and title inside the figure and off its neighbours'."""
     fig = _fixed_margin_figures()[name]
-    from matplotlib.layout_engine import PlaceHolderLayoutEngine
-
-    assert isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine)
+    assert figures.has_fixed_margins(fig) and fig.get_layout_engine() is None
     width, height = fig.bbox.width, fig.bbox.height
     boxes = _panel_boxes(fig)
     for box in boxes:
@@ -150,6 +148,41 @@ def test_fixed_margins_keep_every_label_inside_and_apart(name):
             overlap_w = min(a.x1, b.x1) - max(a.x0, b.x0)
             overlap_h = min(a.y1, b.y1) - max(a.y0, b.y0)
             assert overlap_w <= 0 or overlap_h <= 0, (name, a, b)
+
+
+def _draws_when_saved(fig, path):
+    """How many times saving ``fig`` (:func:`figures.save_figure`) draws it, laying out
+    every artist (a draw without rendering counts too)."""
+    from unittest import mock
+
+    from matplotlib.figure import Figure
+
+    with mock.patch.object(Figure, "draw", autospec=True, side_effect=Figure.draw) as draw:
+        figures.save_figure(fig, path)
+    return draw.call_count
+
+
+@pytest.mark.parametrize("name", ["primitives", "generated", "human-likeness"])
+def test_a_fixed_margin_figure_is_drawn_once_when_saved(name, tmp_path):
+    """Neither cropped nor given a layout engine, so ``savefig`` draws it once; marked
+    with matplotlib's placeholder layout engine it is laid out twice (the check can fail)."""
+    fig = _fixed_margin_figures()[name]
+    assert _draws_when_saved(fig, tmp_path / "a.png") == 1
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    fig.set_layout_engine(PlaceHolderLayoutEngine(adjust_compatible=True, colorbar_gridspec=True))
+    assert _draws_when_saved(fig, tmp_path / "b.png") == 2
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+def test_a_figure_without_fixed_margins_is_cropped(tmp_path):
+    """Any other figure without a layout engine is cropped to its contents."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4, 3))
+    fig.add_subplot().plot([0, 1], [0, 1])
+    assert not figures.has_fixed_margins(fig)
+    assert _draws_when_saved(fig, tmp_path / "c.png") == 2  # the crop's layout, then the PNG
 
 
 def test_fixed_margins_fail_when_the_gaps_are_gone():
