@@ -61,15 +61,37 @@ _OPENING = threading.Lock()
 
 def open_store(tracking_uri: str | None = None) -> None:
     """Open the MLflow store of ``tracking_uri`` (default :func:`default_tracking_uri`): its
-    imports, schema check (the migrations when it is new) and engine, 1.8 s on a 2-core
-    machine (4 s when it is created). MLflow keeps one store per URI, so the client that
-    :meth:`RunTracker.start` makes later finds it open; ``pcaimit run`` calls this in a
-    thread while the Prefect server boots. Calls are serialised (a second call waits for
-    the first), so a new store is created once, not by two threads at a time."""
+    imports, schema check and engine, 1.8 s on a 2-core machine. A new local sqlite store
+    starts as a copy of the template of this MLflow version instead of running every
+    migration (:mod:`pcaimit_flows.tracking_database`: 1.4 s of CPU less). MLflow keeps one
+    store per URI, so the client that :meth:`RunTracker.start` makes later finds it open;
+    ``pcaimit run`` calls this in the tracking process while the Prefect server boots.
+    Calls are serialised (a second call waits for the first), so a new store is created
+    once, not by two threads at a time."""
+    from .tracking_database import TrackingDatabase
+
+    uri = tracking_uri or default_tracking_uri()
     with _OPENING:
-        MlflowClient(tracking_uri=tracking_uri or default_tracking_uri()).search_experiments(
-            max_results=1
-        )
+        plan = TrackingDatabase.prepare(uri)
+        try:
+            MlflowClient(tracking_uri=uri).search_experiments(max_results=1)
+        except Exception:  # a copy of the template that this MLflow refuses: the default way
+            if not plan.refused():
+                raise
+            _forget_engine(uri)
+            MlflowClient(tracking_uri=uri).search_experiments(max_results=1)
+        plan.opened()
+
+
+def _forget_engine(uri: str) -> None:
+    """Drop MLflow's pooled engine of ``uri``: its connections still read the store file
+    that was removed."""
+    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+    engines = getattr(SqlAlchemyStore, "_engine_map", {})
+    engine = engines.pop(uri, None)
+    if engine is not None:
+        engine.dispose()
 
 
 def _code_version() -> str:
