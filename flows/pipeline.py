@@ -53,6 +53,7 @@ from .tasks import (
     export_task,
     offspring_task,
     outputs_task,
+    parameter_wrapper,
     retarget_task,
     set_up_case_task,
 )
@@ -138,6 +139,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         opts["refresh_cache"] = True
     seconds: dict[str, float] = {}
     states: dict[str, str] = {}
+    ctx = FlowRunContext.get()
+    # the large parameters are not walked by Prefect on the flow's own thread pool
+    as_is = parameter_wrapper(ctx.task_runner if ctx is not None else None)
     arm = config.robot.build()
     workspace = load_workspace(config.case)
     files = config.demo_files()
@@ -178,13 +182,15 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         )
         observer.stage("condition sets, primitives", 2)
         cs = _value(
-            condition_sets_task.with_options(**opts).submit(workspace, arm),
+            condition_sets_task.with_options(**opts).submit(as_is(workspace), as_is(arm)),
             "condition-sets",
             states,
         )
         observer.advance("condition sets, primitives")
         setup = _value(
-            set_up_case_task.with_options(**opts).submit(config.name, workspace, demos, arm, cs),
+            set_up_case_task.with_options(**opts).submit(
+                config.name, as_is(workspace), as_is(demos), as_is(arm), as_is(cs)
+            ),
             "set-up-case",
             states,
         )
@@ -204,6 +210,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
             ),
             options=opts,
             batch=config.offspring_batches or _workers(),
+            wrap=as_is,
         )
 
         demonstrations = np.stack([d.p for d in demos])
@@ -225,7 +232,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         observer.stage("export", 1)
         database = _value(
             export_task.with_options(**opts).submit(
-                setup, config.evolution, evolution, arm, config.online
+                as_is(setup), config.evolution, as_is(evolution), as_is(arm), config.online
             ),
             "export",
             states,
@@ -249,7 +256,7 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         observer.stage("outputs", 1)
         made = _value(
             outputs_task.with_options(**opts).submit(
-                replace(result, seconds={}),
+                as_is(replace(result, seconds={})),
                 config.n_check,
                 config.record,
                 config.seed,

@@ -31,6 +31,7 @@ from typing import Any
 
 from prefect import task, unmapped
 from prefect.futures import as_completed
+from prefect.utilities.annotations import BaseAnnotation, opaque
 
 from pcaimit.blas_threads import limit_worker_blas_threads
 from pcaimit.case_study import (
@@ -54,14 +55,41 @@ from .cache_keys import CACHED
 __all__ = [
     "OutputFiles",
     "PrefectMap",
+    "as_is",
     "batches",
     "condition_sets_task",
     "export_task",
     "offspring_task",
     "outputs_task",
+    "parameter_wrapper",
     "retarget_task",
     "set_up_case_task",
 ]
+
+
+def as_is(value: Any) -> Any:
+    """``value`` as a task parameter that Prefect hands over without walking through it
+    (``prefect.utilities.annotations.opaque``). At each submit Prefect walks every
+    parameter, down to each array of each dataclass, for futures to wait for, and once
+    more when the task starts, to resolve them: 44 ms for the table case's
+    ``EvolutionResult`` and 60 ms for its ``CaseStudyResult`` each time, in the flow's
+    process. The pipeline's parameters hold no future. The task (and its cache key) sees
+    the value itself. Only for a thread pool of the flow's process: see
+    :func:`parameter_wrapper`."""
+    return opaque(value)
+
+
+def _the_value(value: Any) -> Any:
+    return value
+
+
+def parameter_wrapper(task_runner: Any) -> Callable[[Any], Any]:
+    """:func:`as_is` for Prefect's ``ThreadPoolTaskRunner``, the identity for any other
+    runner (prefect-dask walks the parameters itself, and hands an annotation over to the
+    task as the plain tuple it is made of; the process pool pickles them anyway)."""
+    from prefect.task_runners import ThreadPoolTaskRunner
+
+    return as_is if isinstance(task_runner, ThreadPoolTaskRunner) else _the_value
 
 
 def _retarget_name() -> str:
@@ -98,6 +126,8 @@ def _offspring_name() -> str:
     from prefect.runtime import task_run
 
     items = task_run.parameters["items"]
+    if isinstance(items, BaseAnnotation):  # the parameters as submitted: as_is(items)
+        items = items.unwrap()
     k, n = task_run.parameters["part"]
     return f"offspring-{items[0].generation}-{k}of{n}"
 
@@ -181,6 +211,8 @@ class PrefectMap:
         options: task options (the result store, the cache policy).
         batch: the number of batches per call (the workers), or ``None`` for one task run
             per item.
+        wrap: applied to each batch of items before it is submitted
+            (:func:`parameter_wrapper`).
     """
 
     def __init__(
@@ -193,6 +225,7 @@ class PrefectMap:
         on_progress: Callable[[list[Any], int], None] | None = None,
         options: dict[str, Any] | None = None,
         batch: int | None = None,
+        wrap: Callable[[Any], Any] = _the_value,
     ) -> None:
         self._step = step.with_options(**(options or {}))
         self._states = states
@@ -200,6 +233,7 @@ class PrefectMap:
         self._on_done = on_done
         self._on_progress = on_progress
         self._batch = batch
+        self._wrap = wrap
         self.last_cached = True
 
     def __call__(self, work: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
@@ -211,7 +245,9 @@ class PrefectMap:
         else:
             groups = batches(items, self._batch)
             futures = [
-                self._step.submit(work, tuple(items[i] for i in group), (k + 1, len(groups)))
+                self._step.submit(
+                    work, self._wrap(tuple(items[i] for i in group)), (k + 1, len(groups))
+                )
                 for k, group in enumerate(groups)
             ]
             names = [

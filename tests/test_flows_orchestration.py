@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from pcaimit_flows.cache_keys import fingerprint
 from pcaimit_flows.runners import check_task_runner
-from pcaimit_flows.tasks import batches
+from pcaimit_flows.tasks import as_is, batches, parameter_wrapper
 
 from pcaimit.case_study import bundled_demo_folder
 from pcaimit.database import MotionDatabase
@@ -31,6 +31,48 @@ def test_batches_cover_every_item_once_round_robin_and_balanced(n_items, n):
     assert max(sizes) - min(sizes) <= 1
     for k, group in enumerate(groups):  # item i in batch i mod n
         assert all(i % len(groups) == k for i in group), group
+
+
+def test_as_is_hands_the_value_over_without_prefect_walking_through_it():
+    """What the pipeline relies on for its large parameters: Prefect neither collects
+    inputs from inside an ``as_is`` value at submit nor walks it when the task starts, and
+    the task receives the value itself. A plain value is walked down to its arrays (the
+    control: the check can fail)."""
+    from prefect.utilities.collections import visit_collection
+    from prefect.utilities.engine import collect_task_run_inputs_sync
+
+    from pcaimit.workspace.regions import Box
+
+    value = {"boxes": [Box(f"box{i}", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)) for i in range(50)]}
+    seen: list[object] = []
+
+    def walk(expr):
+        seen.clear()
+        return visit_collection(
+            expr,
+            visit_fn=lambda x: seen.append(x) or x,
+            return_data=True,
+            max_depth=-1,
+            remove_annotations=True,
+        )
+
+    assert walk(value) == value
+    assert len(seen) > 100  # the dict, its list, every box and every field of it
+    assert walk(as_is(value)) is value
+    assert len(seen) <= 2  # the annotation and the value, nothing inside
+    assert collect_task_run_inputs_sync(as_is(value)) == set()
+
+
+def test_parameters_are_handed_over_as_is_only_on_the_flows_thread_pool():
+    """prefect-dask hands an annotation over to the task as the plain tuple it is made of,
+    so there the parameters go as they are."""
+    from prefect.task_runners import ThreadPoolTaskRunner
+    from prefect_dask import DaskTaskRunner
+
+    value = (1, 2)
+    assert parameter_wrapper(ThreadPoolTaskRunner(max_workers=2)) is as_is
+    assert parameter_wrapper(DaskTaskRunner())(value) is value
+    assert parameter_wrapper(None)(value) is value
 
 
 @pytest.fixture(scope="module")
