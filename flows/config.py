@@ -90,9 +90,11 @@ class PipelineConfig:
         system_metrics: also log MLflow's system metrics (CPU, memory, every 10 s).
         refresh_cache: recompute every task and overwrite its cached result (Prefect's
             ``refresh_cache``), e.g. after a change the code version does not see.
-        offspring_batches: task runs per generation, each a batch of offspring; default
-            ``None``: one per worker of the task runner. The database does not depend on
-            it; the cache does (a run resumes from the cache with the same number).
+        offspring_batches: task runs per generation, each a batch of offspring on one
+            thread; default ``None``: one on as many threads as the runner has workers
+            for the threads runner, one per worker for the others
+            (:func:`pcaimit_flows.tasks.offspring_layout`). The database does not depend
+            on it; the cache does (a run resumes from the cache with the same layout).
     """
 
     case: str = "table"

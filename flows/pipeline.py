@@ -51,6 +51,7 @@ from .tasks import (
     PrefectMap,
     condition_sets_task,
     export_task,
+    offspring_layout,
     offspring_task,
     outputs_task,
     parameter_wrapper,
@@ -201,6 +202,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
         if tracker is not None:
             tracker.log_start(Population(setup.primitives, (None,) * cs.n_reachable, 0))
         observer.stage("generations", config.evolution.max_generations)
+        n_batches, threads = offspring_layout(
+            ctx.task_runner if ctx is not None else None, _workers(), config.offspring_batches
+        )
         offspring_map = PrefectMap(
             offspring_task,
             states,
@@ -209,8 +213,9 @@ def pipeline(config: PipelineConfig) -> PipelineResult:
                 items[0].generation, done, len(items)
             ),
             options=opts,
-            batch=config.offspring_batches or _workers(),
+            batch=n_batches,
             wrap=as_is,
+            threads=threads,
         )
 
         demonstrations = np.stack([d.p for d in demos])

@@ -51,6 +51,7 @@ from pcaimit.workspace import ConditionSets, find_condition_sets
 from pcaimit.workspace.regions import Workspace
 
 from .cache_keys import CACHED
+from .progress import current_observer
 
 __all__ = [
     "OutputFiles",
@@ -59,6 +60,7 @@ __all__ = [
     "batches",
     "condition_sets_task",
     "export_task",
+    "offspring_layout",
     "offspring_task",
     "outputs_task",
     "parameter_wrapper",
@@ -137,13 +139,49 @@ def offspring_task(
     work: Callable[[OffspringTask], OffspringResult],
     items: tuple[OffspringTask, ...],
     part: tuple[int, int],
+    threads: int = 1,
 ) -> tuple[OffspringResult, ...]:
     """A batch of offspring (Eq. 3.2-3.6), ``part = (k, n)``: the ``k``-th of ``n`` batches
-    of a generation; ``work`` is the library's ``make_offspring``. In a worker process
-    (the processes runner, Dask) BLAS runs on one thread (``limit_worker_blas_threads``;
-    in the flow's own process the library's ``evolve`` limits it)."""
+    of a generation; ``work`` is the library's ``make_offspring``, run on ``threads``
+    threads of the task's process (the compiled objective releases the GIL), the results
+    in the order of ``items``, each finished one reported to the context's observer
+    (:func:`pcaimit_flows.progress.current_observer`). In a worker process (the
+    processes runner, Dask) BLAS runs on one thread (``limit_worker_blas_threads``; in
+    the flow's own process the library's ``evolve`` limits it)."""
     limit_worker_blas_threads()
-    return tuple(work(item) for item in items)
+    if threads <= 1 or len(items) <= 1:
+        return tuple(work(item) for item in items)
+    from concurrent.futures import ThreadPoolExecutor
+    from concurrent.futures import as_completed as finished
+
+    # the progress of the batch, to the observer of this context: on the threads runner the
+    # task runs in the flow's process, and the batch is the whole generation
+    observer = current_observer()
+    with ThreadPoolExecutor(min(threads, len(items)), thread_name_prefix="offspring") as pool:
+        futures = [pool.submit(work, item) for item in items]
+        for done, _ in enumerate(finished(futures), start=1):
+            observer.offspring(items[0].generation, done, len(items))
+        return tuple(f.result() for f in futures)
+
+
+def offspring_layout(task_runner: Any, workers: int, batches: int | None) -> tuple[int, int]:
+    """How a generation's offspring become task runs: ``(batches, threads per batch)``.
+
+    ``batches`` given (``PipelineConfig.offspring_batches``): that many, each on one
+    thread. Otherwise, on Prefect's ``ThreadPoolTaskRunner`` (the flow's own process), one
+    task run per generation on ``workers`` threads: every task run costs the Prefect
+    server three events to record (Pending, Running, Completed; about 30 ms of its CPU
+    each on the 2-core reference machine, beside the flow's), and threads of one task
+    compute as fast as the same threads in separate task runs. On any other runner (the
+    processes runner, Dask), one batch per worker, each on one thread, to spread the
+    generation over the workers."""
+    from prefect.task_runners import ThreadPoolTaskRunner
+
+    if batches is not None:
+        return batches, 1
+    if isinstance(task_runner, ThreadPoolTaskRunner):
+        return 1, max(1, workers)
+    return max(1, workers), 1
 
 
 def batches(items: list[Any], n: int) -> list[list[int]]:
@@ -213,6 +251,8 @@ class PrefectMap:
             per item.
         wrap: applied to each batch of items before it is submitted
             (:func:`parameter_wrapper`).
+        threads: the threads of each batch (the step's ``threads`` parameter), with
+            ``batch``.
     """
 
     def __init__(
@@ -226,6 +266,7 @@ class PrefectMap:
         options: dict[str, Any] | None = None,
         batch: int | None = None,
         wrap: Callable[[Any], Any] = _the_value,
+        threads: int = 1,
     ) -> None:
         self._step = step.with_options(**(options or {}))
         self._states = states
@@ -234,6 +275,7 @@ class PrefectMap:
         self._on_progress = on_progress
         self._batch = batch
         self._wrap = wrap
+        self._threads = threads
         self.last_cached = True
 
     def __call__(self, work: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
@@ -246,7 +288,10 @@ class PrefectMap:
             groups = batches(items, self._batch)
             futures = [
                 self._step.submit(
-                    work, self._wrap(tuple(items[i] for i in group)), (k + 1, len(groups))
+                    work,
+                    self._wrap(tuple(items[i] for i in group)),
+                    (k + 1, len(groups)),
+                    self._threads,
                 )
                 for k, group in enumerate(groups)
             ]

@@ -104,8 +104,9 @@ def test_first_run_computes_every_task(runs):
     names = set(first.states)
     assert {f"retarget-demo_0{i}.c3d" for i in range(1, N_DEMOS + 1)} <= names
     assert {"condition-sets", "set-up-case", "export"} <= names
-    # the offspring of a generation in one batch per worker (two threads here)
-    assert {"offspring-1-1of2", "offspring-1-2of2", "offspring-2-1of2"} <= names
+    # the offspring of a generation in one task run, on one thread per worker (two here)
+    assert {"offspring-1-1of1", "offspring-2-1of1"} <= names
+    assert not any(n.endswith("of2") for n in names), names
     assert "outputs" in names
     for name in ("database.npz", "database.json", "fig4_3_torque.png", "review.rrd"):
         assert (cfg.outputs / name).is_file(), name
@@ -389,10 +390,11 @@ def test_refresh_cache_recomputes_with_offspring_progress(runs):
     for report in res.case.evolution.reports:
         calls = [c for c in recorder.offspring_calls if c[0] == report.generation]
         if report.tried:
-            # counted from 0 to all of them, a batch at a time (two batches per generation)
+            # counted from 0 to all of them, one at a time: on the threads runner the
+            # generation is one task run whose offspring, on two threads, report as they end
             done = [d for _, d, _ in calls]
             assert done[0] == 0 and done[-1] == report.tried, done
-            assert done == sorted(set(done)) and len(done) == min(2, report.tried) + 1, done
+            assert done == sorted(done) and set(done) == set(range(report.tried + 1)), done
             assert {t for *_, t in calls} == {report.tried}
 
 

@@ -6,13 +6,20 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
 from pcaimit_flows.cache_keys import fingerprint
+from pcaimit_flows.progress import _OBSERVER, observe
 from pcaimit_flows.runners import check_task_runner
-from pcaimit_flows.tasks import as_is, batches, parameter_wrapper
+from pcaimit_flows.tasks import (
+    as_is,
+    batches,
+    offspring_layout,
+    offspring_task,
+    parameter_wrapper,
+)
 
 from pcaimit.case_study import bundled_demo_folder
 from pcaimit.database import MotionDatabase
@@ -73,6 +80,55 @@ def test_parameters_are_handed_over_as_is_only_on_the_flows_thread_pool():
     assert parameter_wrapper(ThreadPoolTaskRunner(max_workers=2)) is as_is
     assert parameter_wrapper(DaskTaskRunner())(value) is value
     assert parameter_wrapper(None)(value) is value
+
+
+def test_offspring_layout_one_task_on_threads_or_one_batch_per_worker():
+    from prefect.task_runners import ThreadPoolTaskRunner
+    from prefect_dask import DaskTaskRunner
+
+    threads = ThreadPoolTaskRunner(max_workers=3)
+    assert offspring_layout(threads, 3, None) == (1, 3)  # one task run, three threads
+    assert offspring_layout(DaskTaskRunner(), 4, None) == (4, 1)  # spread over the workers
+    assert offspring_layout(threads, 3, 5) == (5, 1)  # asked for: five batches
+    assert offspring_layout(None, 0, None) == (1, 1)
+
+
+def test_a_batch_on_threads_gives_the_results_in_the_order_of_its_items():
+    """The threaded batch returns what the sequential one does, in the items' order, even
+    when the later items finish first; the work runs on more than one thread."""
+    import threading
+    import time
+
+    names: set[str] = set()
+
+    @dataclass(frozen=True)
+    class Item:
+        i: int
+        generation: int = 4
+
+    def work(item: Item) -> tuple[int, int]:
+        names.add(threading.current_thread().name)
+        time.sleep(0.02 * (8 - item.i))  # the first items take longest
+        return item.i, item.i**2
+
+    class Seen:
+        def __init__(self) -> None:
+            self.calls: list[tuple[int, int, int]] = []
+
+        def offspring(self, generation: int, done: int, total: int) -> None:
+            self.calls.append((generation, done, total))
+
+    items = tuple(Item(i) for i in range(8))
+    sequential = offspring_task.fn(work, items, (1, 1))
+    seen = Seen()
+    token = observe(seen)
+    try:
+        threaded = offspring_task.fn(work, items, (1, 1), 3)
+    finally:
+        _OBSERVER.reset(token)
+    assert threaded == sequential == tuple((i, i * i) for i in range(8))
+    assert len({n for n in names if n.startswith("offspring")}) == 3
+    assert seen.calls == [(4, k, 8) for k in range(1, 9)]  # each as it ends
 
 
 @pytest.fixture(scope="module")
