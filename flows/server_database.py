@@ -35,10 +35,11 @@ import os
 import shutil
 import sqlite3
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ServerDatabase", "cache_dir", "prefect_version", "template_path"]
+__all__ = ["ServerDatabase", "cache_dir", "copy_database", "prefect_version", "template_path"]
 
 #: Environment variables naming a database of the user's own (then nothing is done here).
 _USER_DATABASE = (
@@ -86,9 +87,12 @@ def _revision(db: Path) -> str | None:
     return str(row[0]) if row and row[0] else None
 
 
-def _copy_database(source: Path, target: Path) -> None:
+def copy_database(
+    source: Path, target: Path, *, edit: Callable[[sqlite3.Connection], None] | None = None
+) -> None:
     """A consistent copy of a sqlite database (``VACUUM INTO``, safe while a server has it
-    open), written beside ``target`` and renamed onto it."""
+    open), written beside ``target`` and renamed onto it; ``edit`` changes the copy first
+    (given a connection to it, committed and vacuumed afterwards)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
@@ -96,6 +100,11 @@ def _copy_database(source: Path, target: Path) -> None:
     try:
         with contextlib.closing(sqlite3.connect(f"file:{source}?mode=ro", uri=True)) as conn:
             conn.execute("VACUUM INTO ?", (tmp,))
+        if edit is not None:
+            with contextlib.closing(sqlite3.connect(tmp)) as conn:
+                edit(conn)
+                conn.commit()
+                conn.execute("VACUUM")
         os.replace(tmp, target)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -155,7 +164,7 @@ class ServerDatabase:
                     template.unlink()  # unreadable: made again by the next new database
                 plan.created = True
                 return plan
-            _copy_database(template, path)
+            copy_database(template, path)
             plan.from_template = True
             plan._write_marker(version, revision)
         if plan._marked_at_head(version):  # the copy is checked too, before it is trusted
@@ -194,7 +203,7 @@ class ServerDatabase:
         with contextlib.suppress(OSError):
             self._write_marker(version, revision)
             if self.created and _revision(template_path(version)) is None:
-                _copy_database(self.path, template_path(version))
+                copy_database(self.path, template_path(version))
 
     def failed(self) -> bool:
         """The server exited during its boot. If it was told to skip its migrations, forget

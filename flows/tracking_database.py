@@ -26,13 +26,11 @@ from __future__ import annotations
 
 import contextlib
 import importlib.metadata
-import os
 import sqlite3
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .server_database import cache_dir
+from .server_database import cache_dir, copy_database
 
 __all__ = ["TrackingDatabase", "mlflow_version", "sqlite_path", "template_path"]
 
@@ -74,26 +72,9 @@ def _is_store(db: Path) -> bool:
     return bool(row and row[0])
 
 
-def _copy(source: Path, target: Path, *, without_experiments: bool = False) -> None:
-    """A consistent copy of a sqlite database (``VACUUM INTO``), written beside ``target``
-    and renamed onto it; ``without_experiments`` empties the copy's experiments first."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    os.unlink(tmp)  # VACUUM INTO wants a new file
-    try:
-        with contextlib.closing(sqlite3.connect(f"file:{source}?mode=ro", uri=True)) as conn:
-            conn.execute("VACUUM INTO ?", (tmp,))
-        if without_experiments:
-            with contextlib.closing(sqlite3.connect(tmp)) as conn:
-                conn.execute("DELETE FROM experiment_tags")
-                conn.execute("DELETE FROM experiments")
-                conn.commit()
-                conn.execute("VACUUM")
-        os.replace(tmp, target)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+def _without_experiments(conn: sqlite3.Connection) -> None:
+    conn.execute("DELETE FROM experiment_tags")
+    conn.execute("DELETE FROM experiments")
 
 
 @dataclass
@@ -125,7 +106,7 @@ class TrackingDatabase:
         if not _is_store(template):
             return cls(path)
         try:
-            _copy(template, path)
+            copy_database(template, path)
         except (OSError, sqlite3.Error):
             return cls(path)
         return cls(path, from_template=True)
@@ -138,7 +119,7 @@ class TrackingDatabase:
         with contextlib.suppress(OSError, sqlite3.Error, importlib.metadata.PackageNotFoundError):
             template = template_path()
             if not _is_store(template):
-                _copy(self.path, template, without_experiments=True)
+                copy_database(self.path, template, edit=_without_experiments)
 
     def refused(self) -> bool:
         """MLflow raised while opening the store. If it was a copy of the template, remove
