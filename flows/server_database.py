@@ -88,11 +88,17 @@ def _revision(db: Path) -> str | None:
 
 
 def copy_database(
-    source: Path, target: Path, *, edit: Callable[[sqlite3.Connection], None] | None = None
-) -> None:
+    source: Path,
+    target: Path,
+    *,
+    edit: Callable[[sqlite3.Connection], None] | None = None,
+    exclusive: bool = False,
+) -> bool:
     """A consistent copy of a sqlite database (``VACUUM INTO``, safe while a server has it
     open), written beside ``target`` and renamed onto it; ``edit`` changes the copy first
-    (given a connection to it, committed and vacuumed afterwards)."""
+    (given a connection to it, committed and vacuumed afterwards). ``exclusive``: only if
+    ``target`` does not exist, never over a database another process made (and may have
+    opened) in the meantime. Returns whether ``target`` is this call's copy."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
@@ -105,7 +111,18 @@ def copy_database(
                 edit(conn)
                 conn.commit()
                 conn.execute("VACUUM")
-        os.replace(tmp, target)
+        if not exclusive:
+            os.replace(tmp, target)
+            return True
+        try:
+            os.link(tmp, target)  # fails if it exists, unlike a rename
+        except FileExistsError:
+            return False
+        except OSError:  # a file system without hard links: check, then rename
+            if target.exists():
+                return False
+            os.replace(tmp, target)
+        return True
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -164,9 +181,9 @@ class ServerDatabase:
                     template.unlink()  # unreadable: made again by the next new database
                 plan.created = True
                 return plan
-            copy_database(template, path)
-            plan.from_template = True
-            plan._write_marker(version, revision)
+            if copy_database(template, path, exclusive=True):  # else another run's copy
+                plan.from_template = True
+                plan._write_marker(version, revision)
         if plan._marked_at_head(version):  # the copy is checked too, before it is trusted
             plan.env = dict(_SKIP)
         return plan

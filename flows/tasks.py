@@ -159,8 +159,13 @@ def offspring_task(
     observer = current_observer()
     with ThreadPoolExecutor(min(threads, len(items)), thread_name_prefix="offspring") as pool:
         futures = [pool.submit(work, item) for item in items]
-        for done, _ in enumerate(finished(futures), start=1):
-            observer.offspring(items[0].generation, done, len(items))
+        try:
+            for done, future in enumerate(finished(futures), start=1):
+                future.result()  # an offspring that failed fails the batch at once
+                observer.offspring(items[0].generation, done, len(items))
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)  # the ones not started yet: not
+            raise
         return tuple(f.result() for f in futures)
 
 
@@ -170,9 +175,10 @@ def offspring_layout(task_runner: Any, workers: int, batches: int | None) -> tup
     ``batches`` given (``PipelineConfig.offspring_batches``): that many, each on one
     thread. Otherwise, on Prefect's ``ThreadPoolTaskRunner`` (the flow's own process), one
     task run per generation on ``workers`` threads: every task run costs the Prefect
-    server three events to record (Pending, Running, Completed; about 30 ms of its CPU
-    each on the 2-core reference machine, beside the flow's), and threads of one task
-    compute as fast as the same threads in separate task runs. On any other runner (the
+    server three events to record (Pending, Running, Completed; the server of a cold table
+    run recorded 139 events, and 12 task runs fewer took its CPU from 11.2 to 10.4 s on the
+    2-core reference machine), while threads of one task compute as fast as the same
+    threads in separate task runs. On any other runner (the
     processes runner, Dask), one batch per worker, each on one thread, to spread the
     generation over the workers."""
     from prefect.task_runners import ThreadPoolTaskRunner

@@ -106,10 +106,11 @@ class TrackingDatabase:
         if not _is_store(template):
             return cls(path)
         try:
-            copy_database(template, path)
+            mine = copy_database(template, path, exclusive=True)
         except (OSError, sqlite3.Error):
             return cls(path)
-        return cls(path, from_template=True)
+        # another process made the store in the meantime: it is that one's
+        return cls(path, from_template=True) if mine else cls(None)
 
     def opened(self) -> None:
         """MLflow opened the store: a store it created becomes the template, if there is

@@ -131,6 +131,32 @@ def test_a_batch_on_threads_gives_the_results_in_the_order_of_its_items():
     assert seen.calls == [(4, k, 8) for k in range(1, 9)]  # each as it ends
 
 
+def test_a_failed_offspring_fails_its_threaded_batch_without_the_rest():
+    """The first failure ends the batch: the offspring not started yet are not computed."""
+    import threading
+    import time
+
+    started: list[int] = []
+    lock = threading.Lock()
+
+    @dataclass(frozen=True)
+    class Item:
+        i: int
+        generation: int = 1
+
+    def work(item: Item) -> int:
+        with lock:
+            started.append(item.i)
+        if item.i == 0:
+            raise RuntimeError("offspring 0 failed")
+        time.sleep(0.05)
+        return item.i
+
+    with pytest.raises(RuntimeError, match="offspring 0 failed"):
+        offspring_task.fn(work, tuple(Item(i) for i in range(40)), (1, 1), 2)
+    assert len(started) < 10, started
+
+
 @pytest.fixture(scope="module")
 def database() -> MotionDatabase:
     arm = Arm.default()

@@ -120,3 +120,17 @@ def test_an_existing_store_or_a_missing_folder_is_left_alone(
     assert (tmp_path / "old" / "mlflow.db").read_bytes() == before
     assert TrackingDatabase.prepare(f"sqlite:///{tmp_path}/absent/mlflow.db").path is None
     assert not (tmp_path / "absent").exists()
+
+
+def test_a_store_another_process_made_meanwhile_is_not_replaced(cache: Path, tmp_path: Path):
+    """Two runs opening one new folder at once: the second copy of the template does not
+    replace the store the first may have opened already (its runs would vanish)."""
+    from pcaimit_flows.server_database import copy_database
+
+    uri = _uri(tmp_path / "both")
+    first = TrackingDatabase.prepare(uri)
+    assert first.from_template
+    inode = (tmp_path / "both" / "mlflow.db").stat().st_ino
+    assert not copy_database(template_path(), tmp_path / "both" / "mlflow.db", exclusive=True)
+    assert (tmp_path / "both" / "mlflow.db").stat().st_ino == inode
+    assert not list((tmp_path / "both").glob(".*tmp"))  # the loser's copy is gone
