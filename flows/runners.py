@@ -16,7 +16,13 @@ from pcaimit.errors import InvalidValueError
 if TYPE_CHECKING:
     from prefect.task_runners import TaskRunner
 
-__all__ = ["RUNNERS", "check_task_runner", "make_task_runner", "runner_workers"]
+__all__ = [
+    "RUNNERS",
+    "check_task_runner",
+    "make_task_runner",
+    "runner_workers",
+    "runs_in_flow_process",
+]
 
 #: Names accepted by :func:`make_task_runner`, sorted.
 RUNNERS = ("dask", "processes", "threads")
@@ -87,6 +93,14 @@ def make_task_runner(
             "dashboard_address": "127.0.0.1:0",
         }
     )
+
+
+def runs_in_flow_process(runner: Any) -> bool:
+    """Whether ``runner`` runs tasks on threads of the flow's own process (Prefect's
+    ``ThreadPoolTaskRunner``), rather than in other processes (the processes runner, Dask)."""
+    from prefect.task_runners import ThreadPoolTaskRunner
+
+    return isinstance(runner, ThreadPoolTaskRunner)
 
 
 def runner_workers(runner: Any) -> int:

@@ -35,11 +35,19 @@ import os
 import shutil
 import sqlite3
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ServerDatabase", "cache_dir", "copy_database", "prefect_version", "template_path"]
+__all__ = [
+    "ServerDatabase",
+    "alembic_revision",
+    "cache_dir",
+    "copy_database",
+    "prefect_version",
+    "sqlite_files",
+    "template_path",
+]
 
 #: Environment variables naming a database of the user's own (then nothing is done here).
 _USER_DATABASE = (
@@ -72,9 +80,10 @@ def template_path(version: str | None = None) -> Path:
     return cache_dir() / "prefect-server" / (version or prefect_version()) / "prefect.db"
 
 
-def _revision(db: Path) -> str | None:
-    """The Alembic revision a Prefect sqlite database says it is at, or ``None`` if it
-    cannot be read as one (missing, not sqlite, no ``alembic_version`` row, damaged)."""
+def alembic_revision(db: Path, *, tables: Sequence[str] = ()) -> str | None:
+    """The Alembic revision a sqlite database (Prefect's, MLflow's) says it is at, or
+    ``None`` if it cannot be read as one: missing, not sqlite, damaged, no
+    ``alembic_version`` row, or one of ``tables`` missing."""
     if not db.is_file():
         return None
     try:
@@ -82,9 +91,16 @@ def _revision(db: Path) -> str | None:
             if conn.execute("PRAGMA quick_check").fetchone() != ("ok",):
                 return None
             row = conn.execute("SELECT version_num FROM alembic_version").fetchone()
+            for table in tables:
+                conn.execute(f'SELECT count(*) FROM "{table}"').fetchone()
     except sqlite3.Error:
         return None
     return str(row[0]) if row and row[0] else None
+
+
+def sqlite_files(db: Path) -> list[Path]:
+    """A sqlite database and the side files sqlite may keep beside it."""
+    return [db, *(db.with_name(db.name + s) for s in ("-wal", "-shm", "-journal"))]
 
 
 def copy_database(
@@ -152,8 +168,7 @@ class ServerDatabase:
         """The database, its sqlite side files and its marker."""
         if self.path is None or self.marker is None:
             return []
-        side = [self.path.with_name(self.path.name + s) for s in ("-wal", "-shm", "-journal")]
-        return [self.path, *side, self.marker]
+        return [*sqlite_files(self.path), self.marker]
 
     @property
     def marker(self) -> Path | None:
@@ -175,7 +190,7 @@ class ServerDatabase:
             return plan
         if not path.exists():
             template = template_path(version)
-            revision = _revision(template)
+            revision = alembic_revision(template)
             if revision is None:
                 with contextlib.suppress(OSError):
                     template.unlink()  # unreadable: made again by the next new database
@@ -194,7 +209,7 @@ class ServerDatabase:
             mark = json.loads(self.marker.read_text())
         except (OSError, ValueError):
             return False
-        revision = _revision(self.path)
+        revision = alembic_revision(self.path)
         return bool(
             isinstance(mark, dict)
             and mark.get("prefect") == version
@@ -213,13 +228,13 @@ class ServerDatabase:
         that beside it, and keep a copy as the template if it was created from nothing."""
         if self.path is None or self.env:
             return
-        revision = _revision(self.path)
+        revision = alembic_revision(self.path)
         if revision is None:
             return
         version = prefect_version()
         with contextlib.suppress(OSError):
             self._write_marker(version, revision)
-            if self.created and _revision(template_path(version)) is None:
+            if self.created and alembic_revision(template_path(version)) is None:
                 copy_database(self.path, template_path(version))
 
     def failed(self) -> bool:

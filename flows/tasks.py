@@ -52,6 +52,7 @@ from pcaimit.workspace.regions import Workspace
 
 from .cache_keys import CACHED
 from .progress import current_observer
+from .runners import runs_in_flow_process
 
 __all__ = [
     "OutputFiles",
@@ -89,9 +90,7 @@ def parameter_wrapper(task_runner: Any) -> Callable[[Any], Any]:
     """:func:`as_is` for Prefect's ``ThreadPoolTaskRunner``, the identity for any other
     runner (prefect-dask walks the parameters itself, and hands an annotation over to the
     task as the plain tuple it is made of; the process pool pickles them anyway)."""
-    from prefect.task_runners import ThreadPoolTaskRunner
-
-    return as_is if isinstance(task_runner, ThreadPoolTaskRunner) else _the_value
+    return as_is if runs_in_flow_process(task_runner) else _the_value
 
 
 def _retarget_name() -> str:
@@ -181,11 +180,9 @@ def offspring_layout(task_runner: Any, workers: int, batches: int | None) -> tup
     threads in separate task runs. On any other runner (the
     processes runner, Dask), one batch per worker, each on one thread, to spread the
     generation over the workers."""
-    from prefect.task_runners import ThreadPoolTaskRunner
-
     if batches is not None:
         return batches, 1
-    if isinstance(task_runner, ThreadPoolTaskRunner):
+    if runs_in_flow_process(task_runner):
         return 1, max(1, workers)
     return max(1, workers), 1
 

@@ -30,7 +30,7 @@ import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 
-from .server_database import cache_dir, copy_database
+from .server_database import alembic_revision, cache_dir, copy_database, sqlite_files
 
 __all__ = ["TrackingDatabase", "mlflow_version", "sqlite_path", "template_path"]
 
@@ -59,17 +59,7 @@ def sqlite_path(tracking_uri: str) -> Path | None:
 def _is_store(db: Path) -> bool:
     """Whether ``db`` reads as an MLflow sqlite store (intact, with an Alembic revision
     and the experiments table)."""
-    if not db.is_file():
-        return False
-    try:
-        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as conn:
-            if conn.execute("PRAGMA quick_check").fetchone() != ("ok",):
-                return False
-            row = conn.execute("SELECT version_num FROM alembic_version").fetchone()
-            conn.execute("SELECT count(*) FROM experiments").fetchone()
-    except sqlite3.Error:
-        return False
-    return bool(row and row[0])
+    return alembic_revision(db, tables=("experiments",)) is not None
 
 
 def _without_experiments(conn: sqlite3.Connection) -> None:
@@ -128,9 +118,9 @@ class TrackingDatabase:
         returns whether that is worth a retry."""
         if self.path is None or not self.from_template:
             return False
-        for name in (self.path.name, self.path.name + "-journal", self.path.name + "-wal"):
+        for file in sqlite_files(self.path):
             with contextlib.suppress(OSError):
-                (self.path.parent / name).unlink()
+                file.unlink()
         with contextlib.suppress(OSError, importlib.metadata.PackageNotFoundError):
             template_path().unlink()
         self.from_template = False

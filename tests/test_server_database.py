@@ -44,7 +44,7 @@ def test_a_new_folder_boots_the_default_way_and_its_database_becomes_the_templat
     migrated(home / "prefect.db")  # what the server does while it boots
     plan.answered()
     assert template_path() == cache / "prefect-server" / "9.9.9" / "prefect.db"
-    assert sd._revision(template_path()) == "head1"
+    assert sd.alembic_revision(template_path()) == "head1"
     # the same folder next time: known to be at the head, so no migrations
     again = ServerDatabase.prepare(home)
     assert not again.created and again.env == sd._SKIP
@@ -55,7 +55,7 @@ def test_another_new_folder_starts_from_a_copy_of_the_template(cache: Path, tmp_
     home = tmp_path / "home"
     plan = ServerDatabase.prepare(home)
     assert plan.from_template and not plan.created and plan.env == sd._SKIP
-    assert sd._revision(home / "prefect.db") == "head1"
+    assert sd.alembic_revision(home / "prefect.db") == "head1"
     assert (home / "prefect.db.pcaimit").is_file()
     plan.answered()  # nothing to record: the template is not rewritten from it
     assert plan.files()[0] == home / "prefect.db"
@@ -142,8 +142,8 @@ def test_a_real_server_boots_from_the_template_at_the_same_revision(
             assert server.database.from_template == (name == "second")
         finally:
             server.stop()
-    first, second = (sd._revision(tmp_path / n / "prefect.db") for n in ("first", "second"))
-    assert first is not None and first == second == sd._revision(template_path())
+    first, second = (sd.alembic_revision(tmp_path / n / "prefect.db") for n in ("first", "second"))
+    assert first is not None and first == second == sd.alembic_revision(template_path())
     with sqlite3.connect(tmp_path / "second" / "prefect.db") as conn:
         block_types = conn.execute("SELECT count(*) FROM block_type").fetchone()[0]
     conn.close()
